@@ -1,0 +1,1 @@
+//! Rigid-body algorithms generic over the scalar type.

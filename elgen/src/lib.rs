@@ -1,0 +1,18 @@
+//! elgen: from the description of an Euler–Lagrange system (a URDF, a parameter
+//! description, an annotated struct) to specialized Rust code for its dynamics
+//! `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ` and for the Lie derivatives of its safety barriers.
+//!
+//! Layers:
+//! - [`sym`]: hash-consed expression graph with simplification, differentiation,
+//!   evaluation and operation counts.
+//! - [`model`]: the multibody tree (from URDF via urdf-rs).
+//! - [`derive`]: rigid-body algorithms (forward kinematics, RNEA, CRBA, Christoffel C,
+//!   energies) written once over [`scalar::Scalar`], so they yield numbers (`f64`),
+//!   exact derivatives ([`scalar::Dual`]) or expression graphs ([`sym::Sym`]).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod derive;
+pub mod model;
+pub mod scalar;
+pub mod sym;
