@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod derive;
+pub mod description;
 pub mod model;
 pub mod scalar;
 pub mod sym;

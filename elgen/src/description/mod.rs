@@ -1,0 +1,1 @@
+//! The elgen description format (TOML): what a URDF cannot say.
