@@ -1,0 +1,174 @@
+//! The numeric reference: the generic algorithms of [`crate::derive`] evaluated in `f64`
+//! (and in [`Dual`] numbers for the exact `∂M/∂q` behind the Coriolis matrix). Tests and
+//! benchmarks compare generated code against it.
+
+use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use crate::model::Model;
+use crate::scalar::Dual;
+
+/// A model with parameter values, evaluated numerically.
+#[derive(Debug, Clone)]
+pub struct Numeric<'a> {
+    model: &'a Model,
+    params: Vec<f64>,
+}
+
+impl<'a> Numeric<'a> {
+    /// The model with its default parameters.
+    pub fn new(model: &'a Model) -> Self {
+        Numeric {
+            params: model.default_parameters(),
+            model,
+        }
+    }
+
+    /// The model with the given parameter values (in [`Model::parameters`] order).
+    ///
+    /// # Panics
+    /// If `params` does not have one value per model parameter.
+    pub fn with_parameters(model: &'a Model, params: Vec<f64>) -> Self {
+        assert_eq!(
+            params.len(),
+            model.parameters.len(),
+            "one value per model parameter"
+        );
+        Numeric { model, params }
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        self.model
+    }
+
+    /// Parameter values.
+    pub fn parameters(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// Mass matrix `M(q)`.
+    pub fn mass_matrix(&self, q: &[f64]) -> Mat<f64> {
+        crba(self.model, &self.params, q)
+    }
+
+    /// `∂M/∂q_k` for every `k`, exact (forward-mode automatic differentiation).
+    pub fn mass_matrix_derivatives(&self, q: &[f64]) -> Vec<Mat<f64>> {
+        let params: Vec<Dual> = self.params.iter().map(|&p| Dual::new(p, 0.0)).collect();
+        (0..q.len())
+            .map(|k| {
+                let qk: Vec<Dual> = q
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &x)| Dual::new(x, if i == k { 1.0 } else { 0.0 }))
+                    .collect();
+                let m = crba(self.model, &params, &qk);
+                let n = m.n();
+                let mut d = Mat::zeros(n);
+                for i in 0..n {
+                    for j in 0..n {
+                        d.set(i, j, m.get(i, j).d);
+                    }
+                }
+                d
+            })
+            .collect()
+    }
+
+    /// Christoffel-consistent Coriolis matrix `C(q, q̇)`.
+    pub fn coriolis_matrix(&self, q: &[f64], qd: &[f64]) -> Mat<f64> {
+        christoffel(&self.mass_matrix_derivatives(q), qd)
+    }
+
+    /// `C(q, q̇) q̇` (RNEA without gravity at q̈ = 0).
+    pub fn coriolis_times_qd(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        rnea(self.model, &self.params, q, Some(qd), None, [0.0; 3])
+    }
+
+    /// Generalized gravity `G(q)`.
+    pub fn gravity(&self, q: &[f64]) -> Vec<f64> {
+        rnea(self.model, &self.params, q, None, None, self.model.gravity)
+    }
+
+    /// Inverse dynamics `τ = M q̈ + C q̇ + G` (RNEA).
+    pub fn inverse_dynamics(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
+        rnea(
+            self.model,
+            &self.params,
+            q,
+            Some(qd),
+            Some(qdd),
+            self.model.gravity,
+        )
+    }
+
+    /// Kinetic energy from body velocities.
+    pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
+        kinetic_energy(self.model, &self.params, q, qd)
+    }
+
+    /// Potential energy.
+    pub fn potential_energy(&self, q: &[f64]) -> f64 {
+        potential_energy(self.model, &self.params, q)
+    }
+
+    /// Poses of all named frames: `(rotation rows, origin)`.
+    pub fn frame_poses(&self, q: &[f64]) -> Vec<([[f64; 3]; 3], [f64; 3])> {
+        frame_poses(self.model, q)
+            .into_iter()
+            .map(|(r, p)| (r.0, p.0))
+            .collect()
+    }
+
+    /// Forward dynamics `q̈ = M⁻¹ (τ − C q̇ − G)` by a Cholesky factorization; `None` when
+    /// `M` is not positive definite.
+    pub fn forward_dynamics(&self, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<Vec<f64>> {
+        let m = self.mass_matrix(q);
+        let h = rnea(
+            self.model,
+            &self.params,
+            q,
+            Some(qd),
+            None,
+            self.model.gravity,
+        );
+        let rhs: Vec<f64> = tau.iter().zip(&h).map(|(t, h)| t - h).collect();
+        cholesky_solve(&m, &rhs)
+    }
+}
+
+/// Solve `A x = b` for a symmetric positive definite `A`; `None` if it is not.
+pub fn cholesky_solve(a: &Mat<f64>, b: &[f64]) -> Option<Vec<f64>> {
+    let n = a.n();
+    let mut l = vec![0.0; n * n];
+    for j in 0..n {
+        let mut d = *a.get(j, j);
+        for k in 0..j {
+            d -= l[j * n + k] * l[j * n + k];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return None;
+        }
+        let d = d.sqrt();
+        l[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = *a.get(i, j);
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = s / d;
+        }
+    }
+    let mut y = b.to_vec();
+    for i in 0..n {
+        for k in 0..i {
+            y[i] -= l[i * n + k] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            y[i] -= l[k * n + i] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    Some(y)
+}
