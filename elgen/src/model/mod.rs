@@ -17,7 +17,12 @@
 //! - Generalized coordinates are the independent joint coordinates. A mimic joint follows
 //!   `q_j = k q_i + c`; a locked joint stays at a constant value. Both keep their body.
 
+pub mod error;
+pub mod options;
 pub mod urdf;
+
+pub use error::ModelError;
+pub use options::{MimicMode, ModelOptions};
 
 /// A model quantity: a constant, or a runtime parameter (an index into
 /// [`Model::parameters`]).
@@ -78,7 +83,10 @@ impl Pose {
             }
             t[i] += (0..3).map(|k| a[i][k] * other.translation[k]).sum::<f64>();
         }
-        Pose { rotation: r, translation: t }
+        Pose {
+            rotation: r,
+            translation: t,
+        }
     }
 }
 

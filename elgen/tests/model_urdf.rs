@@ -1,0 +1,978 @@
+//! URDF → Model: bundled robots, cross-check against Pinocchio's reading of the same
+//! URDFs, every error case, and property tests (no panics on mutated input).
+
+use std::path::PathBuf;
+
+use elgen::model::error::ModelError;
+use elgen::model::options::{MimicMode, ModelOptions};
+use elgen::model::{urdf, Drive, JointKind, Model, Pose, Value};
+
+fn robots() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots")
+}
+
+fn load(name: &str, opts: &ModelOptions) -> Model {
+    urdf::load(&robots().join(name), opts).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+// ---------------------------------------------------------------------------------------
+// Bundled robots
+
+#[test]
+fn ur5_six_coordinates_in_pinocchio_order() {
+    let m = load("ur5_robot.urdf", &ModelOptions::default());
+    assert_eq!(m.dof(), 6);
+    let names: Vec<_> = m.coordinates.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, oracle_joint_names("ur5"));
+    assert!(m.parameters.is_empty());
+    assert_eq!(m.gravity, [0.0, 0.0, -9.81]);
+    // every link has a frame
+    assert!(m.frame_index("ee_link").is_some());
+    assert!(m.frame_index("base_link").is_some());
+    assert!(m.frame_index("world").is_none() || m.frames.len() > 6);
+}
+
+#[test]
+fn panda_mimic_modes_and_locking() {
+    let coupled = load("panda.urdf", &ModelOptions::default());
+    assert_eq!(coupled.dof(), 8);
+    let f2 = coupled
+        .bodies
+        .iter()
+        .find(|b| b.joint == "panda_finger_joint2")
+        .unwrap();
+    assert_eq!(
+        f2.drive,
+        Drive::Mimic {
+            coordinate: 7,
+            multiplier: 1.0,
+            offset: 0.0
+        }
+    );
+    assert_eq!(f2.kind, JointKind::Prismatic);
+
+    let indep = load(
+        "panda.urdf",
+        &ModelOptions::new().with_mimic(MimicMode::Independent),
+    );
+    assert_eq!(indep.dof(), 9);
+    let names: Vec<_> = indep.coordinates.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, oracle_joint_names("panda"));
+
+    // Lock the leading finger: the mimic follows it (k v + c).
+    let locked = load(
+        "panda.urdf",
+        &ModelOptions::new().with_locked("panda_finger_joint1", 0.02),
+    );
+    assert_eq!(locked.dof(), 7);
+    for b in &locked.bodies {
+        if b.joint.starts_with("panda_finger_joint") {
+            assert_eq!(b.drive, Drive::Locked(0.02), "{}", b.joint);
+        }
+    }
+    // Locking both fingers consistently is fine too; inconsistently is an error.
+    let both = ModelOptions::new()
+        .with_locked("panda_finger_joint1", 0.02)
+        .with_locked("panda_finger_joint2", 0.02);
+    assert_eq!(load("panda.urdf", &both).dof(), 7);
+    let bad = ModelOptions::new()
+        .with_locked("panda_finger_joint1", 0.02)
+        .with_locked("panda_finger_joint2", 0.01);
+    let e = urdf::load(&robots().join("panda.urdf"), &bad).unwrap_err();
+    assert!(matches!(e, ModelError::BadOption { .. }), "{e}");
+    assert!(e.to_string().contains("panda_finger_joint2"), "{e}");
+    // Independent mode: each finger locked separately.
+    let ind_locked = ModelOptions::new()
+        .with_mimic(MimicMode::Independent)
+        .with_locked("panda_finger_joint1", 0.02)
+        .with_locked("panda_finger_joint2", 0.01);
+    assert_eq!(load("panda.urdf", &ind_locked).dof(), 7);
+}
+
+#[test]
+fn two_link_without_sidecar() {
+    let m = load("two_link.urdf", &ModelOptions::default());
+    assert_eq!(m.dof(), 2);
+    assert_eq!(m.bodies[0].axis, [0.0, -1.0, 0.0]);
+    assert_eq!(m.bodies[1].origin.translation, [1.0, 0.0, 0.0]);
+    assert_eq!(m.bodies[0].armature, Value::Const(0.0));
+    // the tip frame is on body 1, 0.8 m along x
+    let tip = &m.frames[m.frame_index("tip").unwrap()];
+    assert_eq!(tip.body, Some(1));
+    assert_eq!(tip.pose.translation, [0.8, 0.0, 0.0]);
+    assert_eq!(m.bodies[1].limits.lower, Some(-3.14159265358979));
+    assert_eq!(m.bodies[1].limits.effort, Some(200.0));
+}
+
+#[test]
+fn two_link_symbolic_masses_and_armature() {
+    let opts = ModelOptions::new()
+        .with_armature("joint1", 5.0)
+        .with_armature("joint2", 5.0)
+        .with_symbolic("link1.mass")
+        .with_symbolic("link2.mass");
+    let m = load("two_link.urdf", &opts);
+    let names: Vec<_> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["link1_mass", "link2_mass"]);
+    assert_eq!(m.parameters[0].default, 0.5);
+    assert_eq!(m.parameters[1].default, 1.5);
+    assert_eq!(m.parameters[1].doc, "mass of link2 [kg]");
+    assert_eq!(m.bodies[0].inertials[0].mass, Value::Param(0));
+    assert_eq!(m.bodies[1].inertials[0].mass, Value::Param(1));
+    assert_eq!(m.bodies[0].armature, Value::Const(5.0));
+    assert_eq!(m.default_parameters(), vec![0.5, 1.5]);
+}
+
+#[test]
+fn selectors_inertia_armature_wildcards() {
+    let opts = ModelOptions::new()
+        .with_armature("joint1", 5.0)
+        .with_symbolic("*");
+    let m = load("two_link.urdf", &opts);
+    let names: Vec<_> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "link1_mass",
+            "link1_ixx",
+            "link1_ixy",
+            "link1_ixz",
+            "link1_iyy",
+            "link1_iyz",
+            "link1_izz",
+            "link2_mass",
+            "link2_ixx",
+            "link2_ixy",
+            "link2_ixz",
+            "link2_iyy",
+            "link2_iyz",
+            "link2_izz",
+            "joint1_armature"
+        ]
+    );
+    assert_eq!(m.bodies[0].armature, Value::Param(14));
+    assert_eq!(m.bodies[1].armature, Value::Const(0.0)); // no armature option: not in `*`
+    let m = load(
+        "two_link.urdf",
+        &ModelOptions::new().with_symbolic("joint2.armature"),
+    );
+    assert_eq!(m.parameters[0].name, "joint2_armature");
+    assert_eq!(m.parameters[0].default, 0.0);
+    let m = load(
+        "ur5_robot.urdf",
+        &ModelOptions::new().with_symbolic("*.mass"),
+    );
+    assert_eq!(m.parameters.len(), 6);
+    assert!(m.parameters.iter().all(|p| p.name.ends_with("_mass")));
+}
+
+#[test]
+fn selector_errors() {
+    for (sel, needle) in [
+        ("link9.mass", "link9"),
+        ("link2.com", "not supported"),
+        ("link2.colour", "colour"),
+        ("base_link.mass", "fixed to the base"),
+        ("joint9.armature", "joint9"),
+        ("*.armature", "matches nothing"),
+        ("nodot", "expected"),
+    ] {
+        let e = urdf::load(
+            &robots().join("two_link.urdf"),
+            &ModelOptions::new().with_symbolic(sel),
+        )
+        .unwrap_err();
+        assert!(matches!(e, ModelError::Selector { .. }), "{sel}: {e}");
+        let s = e.to_string();
+        assert!(s.contains(sel) && s.contains(needle), "{sel}: {s}");
+        assert!(s.contains("two_link.urdf"), "{s}");
+    }
+}
+
+#[test]
+fn snapping_makes_ur5_rotations_exact() {
+    let exact = |x: f64| x == 0.0 || x == 1.0 || x == -1.0;
+    let snapped = load("ur5_robot.urdf", &ModelOptions::default());
+    let raw = load(
+        "ur5_robot.urdf",
+        &ModelOptions::new().with_snap_tolerance(None),
+    );
+    let mut near_raw = 0;
+    for (s, r) in snapped.bodies.iter().zip(&raw.bodies) {
+        for i in 0..3 {
+            for j in 0..3 {
+                let (a, b) = (s.origin.rotation[i][j], r.origin.rotation[i][j]);
+                assert!((a - b).abs() <= 1e-9);
+                // the UR5's joint rotations are all axis-aligned once snapped
+                assert!(exact(a), "{} R[{i}][{j}] = {a}", s.joint);
+                if !exact(b) {
+                    near_raw += 1;
+                }
+            }
+            assert!(exact(s.axis[i]));
+        }
+    }
+    assert!(
+        near_raw > 0,
+        "the unsnapped UR5 has inexact rotation entries"
+    );
+    // shoulder_lift: cos(1.570796325) = 4.9e-12 without snapping
+    let sl = raw
+        .bodies
+        .iter()
+        .find(|b| b.joint == "shoulder_lift_joint")
+        .unwrap();
+    assert!(sl.origin.rotation[0][0] != 0.0 && sl.origin.rotation[0][0].abs() < 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------
+// Cross-check against Pinocchio's reading (tests/fixtures/pinocchio)
+
+fn oracle(name: &str) -> serde_json::Value {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/pinocchio")
+        .join(format!("{name}.json"));
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn oracle_joint_names(name: &str) -> Vec<String> {
+    oracle(name)["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect()
+}
+
+fn f(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+fn v3(v: &serde_json::Value) -> [f64; 3] {
+    [f(&v[0]), f(&v[1]), f(&v[2])]
+}
+
+/// Total mass, centre of mass and inertia about it (body frame) of a body's inertials.
+fn merged(m: &Model, b: usize) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+    let p = &m.parameters;
+    let ins = &m.bodies[b].inertials;
+    let mass: f64 = ins.iter().map(|i| i.mass.default_value(p)).sum();
+    let mut c = [0.0; 3];
+    for i in ins {
+        for k in 0..3 {
+            c[k] += i.mass.default_value(p) * i.pose.translation[k];
+        }
+    }
+    if mass > 0.0 {
+        c = c.map(|x| x / mass);
+    }
+    let mut tot = [[0.0; 3]; 3];
+    for i in ins {
+        let v = i.inertia.map(|x| x.default_value(p));
+        let ic = [[v[0], v[1], v[2]], [v[1], v[3], v[4]], [v[2], v[4], v[5]]];
+        let r = &i.pose.rotation;
+        let mi = i.mass.default_value(p);
+        let d: Vec<f64> = (0..3).map(|k| i.pose.translation[k] - c[k]).collect();
+        let dd: f64 = d.iter().map(|x| x * x).sum();
+        for a in 0..3 {
+            for bb in 0..3 {
+                let mut s = 0.0;
+                for k in 0..3 {
+                    for l in 0..3 {
+                        s += r[a][k] * ic[k][l] * r[bb][l];
+                    }
+                }
+                let e = if a == bb { 1.0 } else { 0.0 };
+                tot[a][bb] += s + mi * (dd * e - d[a] * d[bb]);
+            }
+        }
+    }
+    (mass, c, tot)
+}
+
+fn cross_check(robot: &str, file: &str, opts: &ModelOptions, snap: bool) {
+    let o = oracle(robot);
+    let m = load(file, opts);
+    let joints = o["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), m.bodies.len());
+    let tol = if snap { 1e-9 } else { 1e-12 };
+    for (b, (body, j)) in m.bodies.iter().zip(joints).enumerate() {
+        assert_eq!(j["name"].as_str().unwrap(), body.joint);
+        let close = |a: f64, e: f64, what: &str| {
+            assert!(
+                (a - e).abs() <= tol * (1.0 + e.abs()),
+                "{robot} {}: {what}: {a} vs pinocchio {e}",
+                body.joint
+            )
+        };
+        for i in 0..3 {
+            for k in 0..3 {
+                close(
+                    body.origin.rotation[i][k],
+                    f(&j["placement_R"][i][k]),
+                    "placement_R",
+                );
+            }
+            close(
+                body.origin.translation[i],
+                f(&j["placement_p"][i]),
+                "placement_p",
+            );
+            close(body.axis[i], f(&j["axis"][i]), "axis");
+        }
+        let (mass, com, inertia) = merged(&m, b);
+        close(mass, f(&j["mass"]), "mass");
+        let ec = v3(&j["com"]);
+        for i in 0..3 {
+            close(com[i], ec[i], "com");
+            for k in 0..3 {
+                close(inertia[i][k], f(&j["inertia_about_com"][i][k]), "inertia");
+            }
+        }
+        if let Some(lo) = j["lower"]
+            .as_array()
+            .and_then(|a| a.first())
+            .and_then(|v| v.as_f64())
+        {
+            if let Some(l) = body.limits.lower {
+                close(l, lo, "lower");
+            }
+        }
+        if let Some(up) = j["upper"]
+            .as_array()
+            .and_then(|a| a.first())
+            .and_then(|v| v.as_f64())
+        {
+            if let Some(u) = body.limits.upper {
+                close(u, up, "upper");
+            }
+        }
+        let parent_name = j["parent"].as_str().unwrap();
+        match body.parent {
+            None => assert_eq!(parent_name, "universe"),
+            Some(p) => assert_eq!(parent_name, m.bodies[p].joint),
+        }
+    }
+}
+
+#[test]
+fn ur5_matches_pinocchio() {
+    cross_check(
+        "ur5",
+        "ur5_robot.urdf",
+        &ModelOptions::new().with_snap_tolerance(None),
+        false,
+    );
+    cross_check("ur5", "ur5_robot.urdf", &ModelOptions::default(), true);
+}
+
+#[test]
+fn panda_matches_pinocchio() {
+    let o = ModelOptions::new().with_mimic(MimicMode::Independent);
+    cross_check(
+        "panda",
+        "panda.urdf",
+        &o.clone().with_snap_tolerance(None),
+        false,
+    );
+    cross_check("panda", "panda.urdf", &o, true);
+}
+
+// ---------------------------------------------------------------------------------------
+// Structure: branching, lumping, order
+
+fn robot(body: &str) -> String {
+    format!("<?xml version=\"1.0\"?>\n<robot name=\"t\">\n{body}\n</robot>\n")
+}
+
+const INERTIAL: &str = r#"<inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+
+fn link(name: &str) -> String {
+    format!(r#"<link name="{name}">{INERTIAL}</link>"#)
+}
+
+fn joint(name: &str, kind: &str, parent: &str, child: &str, extra: &str) -> String {
+    format!(
+        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>"#
+    )
+}
+
+fn chain() -> String {
+    [
+        "<link name=\"base\"/>".to_string(),
+        link("a"),
+        link("b"),
+        joint("ja", "revolute", "base", "a", r#"<axis xyz="0 0 1"/>"#),
+        joint("jb", "continuous", "a", "b", r#"<origin xyz="0 0 1"/>"#),
+    ]
+    .join("\n")
+}
+
+fn parse(xml: &str) -> Result<Model, ModelError> {
+    urdf::from_str(xml, "test.urdf", &ModelOptions::default())
+}
+
+fn parse_with(xml: &str, o: &ModelOptions) -> Result<Model, ModelError> {
+    urdf::from_str(xml, "test.urdf", o)
+}
+
+#[test]
+fn chain_basics() {
+    let m = parse(&robot(&chain())).unwrap();
+    assert_eq!(m.dof(), 2);
+    assert_eq!(m.bodies[1].axis, [1.0, 0.0, 0.0]); // default axis
+    assert_eq!(m.bodies[1].limits.lower, None); // continuous
+    assert_eq!(m.bodies[1].parent, Some(0));
+    assert_eq!(m.bodies[0].parent, None);
+    assert_eq!(m.frames.len(), 3);
+    assert_eq!(m.frames[0].body, None);
+}
+
+#[test]
+fn branching_depth_first_in_document_order() {
+    // base -> a -> (c, d), base -> b;  joints listed: jb, ja, jd, jc
+    let xml = robot(
+        &[
+            "<link name=\"base\"/>".to_string(),
+            link("a"),
+            link("b"),
+            link("c"),
+            link("d"),
+            joint("ja", "revolute", "base", "a", ""),
+            joint("jb", "revolute", "base", "b", ""),
+            joint("jd", "revolute", "a", "d", ""),
+            joint("jc", "prismatic", "a", "c", ""),
+        ]
+        .join("\n"),
+    );
+    let m = parse(&xml).unwrap();
+    let order: Vec<_> = m.bodies.iter().map(|b| b.joint.as_str()).collect();
+    assert_eq!(order, ["ja", "jd", "jc", "jb"]);
+    let coords: Vec<_> = m.coordinates.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(coords, order);
+    assert_eq!(m.bodies[2].kind, JointKind::Prismatic);
+    assert_eq!(m.bodies[3].parent, None);
+    assert_eq!(m.bodies[1].parent, Some(0));
+    assert_eq!(m.bodies[2].parent, Some(0));
+}
+
+#[test]
+fn fixed_links_are_lumped_with_composed_poses() {
+    // base -f0-> mount (fixed to base, massive: dropped) -j1-> a -f1-> tool -j2-> b
+    let xml = robot(
+        &[
+            "<link name=\"base\"/>".to_string(),
+            link("mount"),
+            link("a"),
+            link("tool"),
+            link("b"),
+            joint("f0", "fixed", "base", "mount", r#"<origin xyz="0 0 2"/>"#),
+            joint("j1", "revolute", "mount", "a", r#"<origin xyz="1 0 0"/>"#),
+            joint(
+                "f1",
+                "fixed",
+                "a",
+                "tool",
+                r#"<origin xyz="0 1 0" rpy="0 0 1.5707963267948966"/>"#,
+            ),
+            joint("j2", "revolute", "tool", "b", r#"<origin xyz="0.5 0 0"/>"#),
+        ]
+        .join("\n"),
+    );
+    let m = parse(&xml).unwrap();
+    assert_eq!(m.bodies.len(), 2);
+    // j1 origin composes the fixed f0
+    assert_eq!(m.bodies[0].origin.translation, [1.0, 0.0, 2.0]);
+    // j2 origin composes f1 (rotation 90° about z): 0.5 along tool x = along a's y
+    assert_eq!(m.bodies[1].origin.translation, [0.0, 1.5, 0.0]);
+    assert_eq!(
+        m.bodies[1].origin.rotation,
+        [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    );
+    // body 0 carries a's and tool's inertias
+    let links: Vec<_> = m.bodies[0]
+        .inertials
+        .iter()
+        .map(|i| i.link.as_str())
+        .collect();
+    assert_eq!(links, ["a", "tool"]);
+    assert_eq!(m.bodies[0].inertials[1].pose.translation, [0.0, 1.0, 0.1]);
+    // frames
+    let mount = &m.frames[m.frame_index("mount").unwrap()];
+    assert_eq!(mount.body, None);
+    assert_eq!(mount.pose.translation, [0.0, 0.0, 2.0]);
+    let tool = &m.frames[m.frame_index("tool").unwrap()];
+    assert_eq!(tool.body, Some(0));
+    let a = &m.frames[m.frame_index("a").unwrap()];
+    assert_eq!((a.body, a.pose), (Some(0), Pose::IDENTITY));
+}
+
+#[test]
+fn mimic_chains_resolve() {
+    let xml = robot(
+        &[
+            "<link name=\"base\"/>".to_string(),
+            link("a"),
+            link("b"),
+            link("c"),
+            joint("ja", "revolute", "base", "a", ""),
+            joint(
+                "jb",
+                "revolute",
+                "base",
+                "b",
+                r#"<mimic joint="ja" multiplier="2" offset="1"/>"#,
+            ),
+            joint(
+                "jc",
+                "revolute",
+                "base",
+                "c",
+                r#"<mimic joint="jb" multiplier="3" offset="0.5"/>"#,
+            ),
+        ]
+        .join("\n"),
+    );
+    let m = parse(&xml).unwrap();
+    assert_eq!(m.dof(), 1);
+    // q_c = 3 (2 q_a + 1) + 0.5 = 6 q_a + 3.5
+    assert_eq!(
+        m.bodies[2].drive,
+        Drive::Mimic {
+            coordinate: 0,
+            multiplier: 6.0,
+            offset: 3.5
+        }
+    );
+    // locking the leader locks the whole chain at k v + c
+    let l = parse_with(&xml, &ModelOptions::new().with_locked("ja", 1.0)).unwrap();
+    assert_eq!(l.dof(), 0);
+    assert_eq!(l.bodies[1].drive, Drive::Locked(3.0));
+    assert_eq!(l.bodies[2].drive, Drive::Locked(9.5));
+}
+
+// ---------------------------------------------------------------------------------------
+// Error cases: each names the file, the element and the fault.
+
+fn err(xml: &str) -> ModelError {
+    match parse(xml) {
+        Ok(_) => panic!("expected an error for\n{xml}"),
+        Err(e) => e,
+    }
+}
+
+fn assert_names(e: &ModelError, needles: &[&str]) {
+    let s = e.to_string();
+    assert!(s.contains("test.urdf"), "no file in: {s}");
+    for n in needles {
+        assert!(s.contains(n), "`{n}` missing in: {s}");
+    }
+}
+
+#[test]
+fn malformed_xml() {
+    let e = err("<robot name=\"t\">\n<link name=\"a\">\n</robot>");
+    assert!(
+        matches!(
+            e,
+            ModelError::Xml {
+                line: elgen::model::error::Line(Some(_)),
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_names(&e, &["test.urdf:"]);
+    let e = err("<notrobot/>");
+    assert!(matches!(e, ModelError::Xml { .. }), "{e}");
+    assert_names(&e, &["notrobot"]);
+    let e = err("");
+    assert!(matches!(e, ModelError::Xml { .. }), "{e}");
+}
+
+#[test]
+fn bad_numbers_and_missing_attributes() {
+    let cases = [
+        (
+            joint("ja", "revolute", "base", "a", r#"<origin xyz="0 foo 1"/>"#),
+            vec!["ja", "xyz", "foo"],
+        ),
+        (
+            joint("ja", "revolute", "base", "a", r#"<origin rpy="0 1"/>"#),
+            vec!["ja", "rpy", "expected 3"],
+        ),
+        (
+            joint(
+                "ja",
+                "revolute",
+                "base",
+                "a",
+                r#"<limit lower="1" upper="0" velocity="1"/>"#,
+            ),
+            vec!["ja", "upper", "below"],
+        ),
+        (
+            joint("ja", "revolute", "base", "a", r#"<mimic multiplier="2"/>"#),
+            vec!["ja", "mimic", "joint", "missing"],
+        ),
+        (
+            r#"<joint name="ja"><parent link="base"/><child link="a"/></joint>"#.to_string(),
+            vec!["ja", "type", "missing"],
+        ),
+        (
+            r#"<joint name="ja" type="revolute"><child link="a"/></joint>"#.to_string(),
+            vec!["ja", "parent", "missing"],
+        ),
+    ];
+    for (j, needles) in cases {
+        let xml = robot(&format!("<link name=\"base\"/>{}\n{j}", link("a")));
+        let e = err(&xml);
+        assert!(matches!(e, ModelError::BadAttribute { .. }), "{e}");
+        assert_names(&e, &needles);
+    }
+    let xml = robot(
+        r#"<link name="base"/><link name="a"><inertial><mass value="x"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>"#,
+    );
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::BadAttribute { .. }), "{e}");
+    assert_names(&e, &["link \"a\"", "value"]);
+    let xml = robot(
+        r#"<link name="a"><inertial><mass value="1"/><inertia ixx="1" ixy="0" iyy="1" iyz="0" izz="1"/></inertial></link>"#,
+    );
+    let e = err(&xml);
+    assert_names(&e, &["link \"a\"", "ixz", "missing"]);
+}
+
+#[test]
+fn missing_parent_or_child_link() {
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}",
+        link("a"),
+        joint("ja", "revolute", "nobase", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(
+        matches!(e, ModelError::MissingLink { role: "parent", .. }),
+        "{e}"
+    );
+    assert_names(&e, &["ja", "nobase", "parent", "test.urdf:"]);
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}",
+        joint("ja", "revolute", "base", "ghost", "")
+    ));
+    let e = err(&xml);
+    assert!(
+        matches!(e, ModelError::MissingLink { role: "child", .. }),
+        "{e}"
+    );
+    assert_names(&e, &["ja", "ghost"]);
+}
+
+#[test]
+fn cycles_and_roots() {
+    // a -> b -> a plus a separate root: b and a form a cycle
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("jab", "revolute", "a", "b", ""),
+        joint("jba", "revolute", "b", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::Cycle { .. }), "{e}");
+    assert_names(&e, &["cycle", "a", "b"]);
+    // pure cycle, no root at all
+    let xml = robot(&format!(
+        "{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("jab", "revolute", "a", "b", ""),
+        joint("jba", "revolute", "b", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::Cycle { .. }), "{e}");
+    // self loop
+    let xml = robot(&format!(
+        "{}{}",
+        link("a"),
+        joint("jaa", "revolute", "a", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::Cycle { .. }), "{e}");
+    assert_names(&e, &["jaa"]);
+    // two roots
+    let xml = robot(&format!("<link name=\"base\"/>{}", link("island")));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::Roots { .. }), "{e}");
+    assert_names(&e, &["base", "island"]);
+    // no links at all
+    let e = err(&robot(""));
+    assert!(matches!(e, ModelError::Roots { .. }), "{e}");
+}
+
+#[test]
+fn link_child_of_two_joints_and_duplicates() {
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}",
+        link("a"),
+        joint("j1", "revolute", "base", "a", ""),
+        joint("j2", "revolute", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::MultipleParents { .. }), "{e}");
+    assert_names(&e, &["\"a\"", "j1", "j2"]);
+    let xml = robot(&format!("<link name=\"base\"/>{}{}", link("a"), link("a")));
+    let e = err(&xml);
+    assert!(
+        matches!(e, ModelError::DuplicateName { kind: "link", .. }),
+        "{e}"
+    );
+    assert_names(&e, &["\"a\""]);
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("j", "revolute", "base", "a", ""),
+        joint("j", "revolute", "a", "b", "")
+    ));
+    let e = err(&xml);
+    assert!(
+        matches!(e, ModelError::DuplicateName { kind: "joint", .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn unsupported_joint_types() {
+    for kind in ["floating", "planar"] {
+        let xml = robot(&format!(
+            "<link name=\"base\"/>{}{}",
+            link("a"),
+            joint("jf", kind, "base", "a", "")
+        ));
+        let e = err(&xml);
+        assert!(matches!(e, ModelError::UnsupportedJoint { .. }), "{e}");
+        assert_names(&e, &["jf", kind, "not supported yet"]);
+    }
+    // an unknown type is reported by urdf-rs
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}",
+        link("a"),
+        joint("jf", "wobbly", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::Xml { .. }), "{e}");
+}
+
+#[test]
+fn bad_axes() {
+    for (axis, needle) in [
+        ("0 0 0", "zero length"),
+        ("0 nan 1", "nan"),
+        ("inf 0 0", "inf"),
+    ] {
+        let xml = robot(&format!(
+            "<link name=\"base\"/>{}{}",
+            link("a"),
+            joint(
+                "jx",
+                "revolute",
+                "base",
+                "a",
+                &format!(r#"<axis xyz="{axis}"/>"#)
+            )
+        ));
+        let e = err(&xml);
+        assert!(
+            matches!(
+                e,
+                ModelError::BadAxis { .. } | ModelError::BadAttribute { .. }
+            ),
+            "{e}"
+        );
+        assert_names(&e, &["jx", needle]);
+    }
+    // non-unit axes are normalized
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}",
+        link("a"),
+        joint("jx", "revolute", "base", "a", r#"<axis xyz="0 0 -3"/>"#)
+    ));
+    assert_eq!(parse(&xml).unwrap().bodies[0].axis, [0.0, 0.0, -1.0]);
+}
+
+fn one_link_with(inertial: &str) -> String {
+    robot(&format!(
+        "<link name=\"base\"/><link name=\"a\">{inertial}</link>{}",
+        joint("ja", "revolute", "base", "a", "")
+    ))
+}
+
+fn inertial(mass: &str, i: [&str; 6]) -> String {
+    format!(
+        r#"<inertial><mass value="{mass}"/><inertia ixx="{}" ixy="{}" ixz="{}" iyy="{}" iyz="{}" izz="{}"/></inertial>"#,
+        i[0], i[1], i[2], i[3], i[4], i[5]
+    )
+}
+
+#[test]
+fn bad_masses() {
+    let e = err(&one_link_with(&inertial(
+        "-1",
+        ["1", "0", "0", "1", "0", "1"],
+    )));
+    assert!(matches!(e, ModelError::BadMass { .. }), "{e}");
+    assert_names(&e, &["\"a\"", "mass", "-1"]);
+    for m in ["nan", "inf"] {
+        let e = err(&one_link_with(&inertial(m, ["1", "0", "0", "1", "0", "1"])));
+        assert!(
+            matches!(
+                e,
+                ModelError::BadMass { .. } | ModelError::BadAttribute { .. }
+            ),
+            "{e}"
+        );
+        assert_names(&e, &["\"a\"", m]);
+    }
+}
+
+#[test]
+fn bad_inertias() {
+    for (i, needle) in [
+        (["1", "2", "0", "1", "0", "1"], "positive semi-definite"),
+        (["-1", "0", "0", "1", "0", "1"], "positive semi-definite"),
+        (["1", "0", "0", "1", "0", "3"], "triangle"),
+    ] {
+        let e = err(&one_link_with(&inertial("1", i)));
+        assert!(matches!(e, ModelError::BadInertia { .. }), "{e}");
+        assert_names(&e, &["\"a\"", needle, "test.urdf:"]);
+    }
+    // also checked on links fixed to the base
+    let xml = robot(&format!(
+        "<link name=\"base\">{}</link>{}{}",
+        inertial("1", ["1", "0", "0", "1", "0", "3"]),
+        link("a"),
+        joint("ja", "revolute", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert_names(&e, &["\"base\"", "triangle"]);
+}
+
+#[test]
+fn massless_subtree_is_singular() {
+    // link "a" has no inertial and nothing hangs from it
+    let xml = robot(&format!(
+        "<link name=\"base\"/><link name=\"a\"/>{}",
+        joint("ja", "revolute", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::SingularMass { .. }), "{e}");
+    assert_names(&e, &["ja", "singular"]);
+    // armature makes it regular
+    assert!(parse_with(&xml, &ModelOptions::new().with_armature("ja", 0.1)).is_ok());
+    // locking it too
+    assert!(parse_with(&xml, &ModelOptions::new().with_locked("ja", 0.0)).is_ok());
+    // a prismatic joint moving only rotational inertia is singular
+    let xml = robot(&format!(
+        "<link name=\"base\"/><link name=\"a\">{}</link>{}",
+        inertial("0", ["1", "0", "0", "1", "0", "1"]),
+        joint("jp", "prismatic", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::SingularMass { .. }), "{e}");
+    assert_names(&e, &["jp"]);
+    // mass further down the subtree is enough
+    let xml = robot(&format!(
+        "<link name=\"base\"/><link name=\"a\"/>{}{}{}",
+        link("b"),
+        joint("ja", "revolute", "base", "a", ""),
+        joint("jb", "revolute", "a", "b", r#"<origin xyz="1 0 0"/>"#)
+    ));
+    assert!(parse(&xml).is_ok());
+}
+
+#[test]
+fn mimic_errors() {
+    let base = |extra: &str, kind_a: &str| {
+        robot(&format!(
+            "<link name=\"base\"/>{}{}{}{}",
+            link("a"),
+            link("b"),
+            joint("ja", kind_a, "base", "a", ""),
+            joint("jb", "revolute", "base", "b", extra)
+        ))
+    };
+    let e = err(&base(r#"<mimic joint="nobody"/>"#, "revolute"));
+    assert!(matches!(e, ModelError::UnknownJoint { .. }), "{e}");
+    assert_names(&e, &["jb", "nobody", "mimic"]);
+    let e = err(&base(r#"<mimic joint="ja"/>"#, "fixed"));
+    assert!(matches!(e, ModelError::BadMimic { .. }), "{e}");
+    assert_names(&e, &["jb", "ja", "fixed"]);
+    let e = err(&base(r#"<mimic joint="jb"/>"#, "revolute"));
+    assert!(matches!(e, ModelError::BadMimic { .. }), "{e}");
+    // a mimic cycle
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}{}{}",
+        link("a"),
+        link("b"),
+        joint("ja", "revolute", "base", "a", r#"<mimic joint="jb"/>"#),
+        joint("jb", "revolute", "base", "b", r#"<mimic joint="ja"/>"#)
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::BadMimic { .. }), "{e}");
+    assert_names(&e, &["cycle"]);
+    // independent mode still validates the target but ignores the coupling
+    let m = parse_with(
+        &base(r#"<mimic joint="ja" multiplier="-1"/>"#, "revolute"),
+        &ModelOptions::new().with_mimic(MimicMode::Independent),
+    )
+    .unwrap();
+    assert_eq!(m.dof(), 2);
+}
+
+#[test]
+fn option_errors() {
+    let xml = robot(&chain());
+    let e = parse_with(&xml, &ModelOptions::new().with_armature("jz", 1.0)).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownJoint { .. }), "{e}");
+    assert_names(&e, &["armature", "jz"]);
+    let e = parse_with(&xml, &ModelOptions::new().with_locked("jz", 1.0)).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownJoint { .. }), "{e}");
+    assert_names(&e, &["locked", "jz"]);
+    let e = parse_with(&xml, &ModelOptions::new().with_armature("ja", -1.0)).unwrap_err();
+    assert!(matches!(e, ModelError::BadOption { .. }), "{e}");
+    assert_names(&e, &["armature.ja"]);
+    let e = parse_with(&xml, &ModelOptions::new().with_locked("ja", f64::NAN)).unwrap_err();
+    assert_names(&e, &["locked.ja"]);
+    let e = parse_with(
+        &xml,
+        &ModelOptions::new().with_gravity([0.0, f64::INFINITY, 0.0]),
+    )
+    .unwrap_err();
+    assert_names(&e, &["gravity"]);
+    let e = parse_with(&xml, &ModelOptions::new().with_snap_tolerance(Some(-1.0))).unwrap_err();
+    assert_names(&e, &["snap_tolerance"]);
+}
+
+#[test]
+fn io_error_names_the_file() {
+    let e = urdf::load(
+        std::path::Path::new("/nonexistent/robot.urdf"),
+        &ModelOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, ModelError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/robot.urdf"));
+}
+
+#[test]
+fn line_numbers_are_reported() {
+    let xml = robot(&format!(
+        "<link name=\"base\"/>\n{}\n\n{}",
+        link("a"),
+        joint("ja", "revolute", "base", "missing_link", "")
+    ));
+    let e = err(&xml);
+    // robot() puts the XML declaration on line 1 and <robot> on line 2
+    assert!(e.to_string().contains("test.urdf:6:"), "{e}");
+}
