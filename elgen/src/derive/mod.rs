@@ -12,6 +12,7 @@
 //! [`crate::model::Drive`]: `M = Kᵀ M_joint K`, `τ = Kᵀ τ_joint`.
 
 pub mod numeric;
+pub mod symbolic;
 pub mod spatial;
 
 use crate::model::{Drive, JointKind, Model, Value};

@@ -1,0 +1,196 @@
+//! Symbolic derivation of every output of a model into one shared expression graph.
+//!
+//! The generic algorithms of [`crate::derive`] run over [`Sym`] with the coordinates,
+//! velocities, accelerations and parameters as leaves. Sharing one graph between the
+//! outputs makes common subexpressions (sin/cos of the joints, link rotations, composite
+//! inertias) exist once, which is what the combined entry point `terms()` of generated
+//! code exploits; each output's own cost is the operation count of its live subgraph.
+
+use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use crate::model::Model;
+use crate::sym::{Graph, Id, Leaf, OpCount, Sym, SymContext};
+
+/// The derived outputs of a model, as roots into one graph.
+#[derive(Debug, Clone)]
+pub struct SymbolicDynamics {
+    /// The expression graph holding every output.
+    pub graph: Graph,
+    /// Number of generalized coordinates.
+    pub dof: usize,
+    /// `M(q)`, row-major `dof × dof` (symmetric entries share one id).
+    pub mass_matrix: Vec<Id>,
+    /// Christoffel-consistent `C(q, q̇)`, row-major.
+    pub coriolis_matrix: Vec<Id>,
+    /// `C(q, q̇) q̇` from RNEA.
+    pub coriolis_times_qd: Vec<Id>,
+    /// `G(q)`.
+    pub gravity: Vec<Id>,
+    /// `τ(q, q̇, q̈)` from RNEA.
+    pub inverse_dynamics: Vec<Id>,
+    /// Kinetic energy.
+    pub kinetic_energy: Id,
+    /// Potential energy.
+    pub potential_energy: Id,
+    /// Pose of each [`Model::frames`] entry: rotation (row-major, 9 ids) and origin (3).
+    pub frames: Vec<([Id; 9], [Id; 3])>,
+}
+
+/// Which output an operation count or an emitted function refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Output {
+    /// `M(q)`.
+    MassMatrix,
+    /// `C(q, q̇)`.
+    CoriolisMatrix,
+    /// `C(q, q̇) q̇`.
+    CoriolisTimesQd,
+    /// `G(q)`.
+    Gravity,
+    /// `τ(q, q̇, q̈)`.
+    InverseDynamics,
+    /// `M`, `C q̇` and `G` together (the controller's entry point).
+    Terms,
+    /// Kinetic energy.
+    KineticEnergy,
+    /// Potential energy.
+    PotentialEnergy,
+}
+
+impl Output {
+    /// All outputs, in a fixed order.
+    pub const ALL: [Output; 8] = [
+        Output::MassMatrix,
+        Output::CoriolisMatrix,
+        Output::CoriolisTimesQd,
+        Output::Gravity,
+        Output::InverseDynamics,
+        Output::Terms,
+        Output::KineticEnergy,
+        Output::PotentialEnergy,
+    ];
+
+    /// Short name (`M`, `C`, `Cqd`, `G`, `tau`, `terms`, `T`, `V`).
+    pub fn short_name(self) -> &'static str {
+        match self {
+            Output::MassMatrix => "M",
+            Output::CoriolisMatrix => "C",
+            Output::CoriolisTimesQd => "Cqd",
+            Output::Gravity => "G",
+            Output::InverseDynamics => "tau",
+            Output::Terms => "terms",
+            Output::KineticEnergy => "T",
+            Output::PotentialEnergy => "V",
+        }
+    }
+}
+
+impl SymbolicDynamics {
+    /// The roots of one output.
+    pub fn roots(&self, output: Output) -> Vec<Id> {
+        match output {
+            Output::MassMatrix => self.mass_matrix.clone(),
+            Output::CoriolisMatrix => self.coriolis_matrix.clone(),
+            Output::CoriolisTimesQd => self.coriolis_times_qd.clone(),
+            Output::Gravity => self.gravity.clone(),
+            Output::InverseDynamics => self.inverse_dynamics.clone(),
+            Output::Terms => {
+                let mut r = self.mass_matrix.clone();
+                r.extend(&self.coriolis_times_qd);
+                r.extend(&self.gravity);
+                r
+            }
+            Output::KineticEnergy => vec![self.kinetic_energy],
+            Output::PotentialEnergy => vec![self.potential_energy],
+        }
+    }
+
+    /// Operation count of one output's live subgraph.
+    pub fn op_count(&self, output: Output) -> OpCount {
+        self.graph.op_count(&self.roots(output))
+    }
+}
+
+/// Derive every output of `model` symbolically.
+///
+/// ```
+/// use elgen::derive::symbolic::{derive_all, Output};
+/// use elgen::model::{urdf, options::ModelOptions};
+///
+/// let xml = r#"<robot name="pendulum">
+///   <link name="base"/>
+///   <joint name="j" type="continuous">
+///     <parent link="base"/><child link="bob"/><axis xyz="0 1 0"/>
+///   </joint>
+///   <link name="bob"><inertial><origin xyz="0 0 -1"/><mass value="2"/>
+///     <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+/// </robot>"#;
+/// let model = urdf::from_str(xml, "pendulum.urdf", &ModelOptions::default()).unwrap();
+/// let sd = derive_all(&model);
+/// // M = m l² = 2: a constant, no operations at all
+/// assert_eq!(sd.graph.as_const(sd.mass_matrix[0]), Some(2.0));
+/// assert!(sd.op_count(Output::Gravity).total() <= 2);
+/// ```
+pub fn derive_all(model: &Model) -> SymbolicDynamics {
+    let n = model.dof();
+    let ctx = SymContext::new();
+    let q: Vec<Sym> = (0..n).map(|i| ctx.q(i)).collect();
+    let qd: Vec<Sym> = (0..n).map(|i| ctx.qd(i)).collect();
+    let qdd: Vec<Sym> = (0..n).map(|i| ctx.qdd(i)).collect();
+    let params: Vec<Sym> = (0..model.parameters.len()).map(|i| ctx.param(i)).collect();
+
+    let m = crba(model, &params, &q);
+    let dm: Vec<Mat<Sym>> = (0..n)
+        .map(|k| {
+            let mut d = Mat::zeros(n);
+            for i in 0..n {
+                for j in i..n {
+                    let e = m.get(i, j).diff(Leaf::Q(k as u32));
+                    d.set(i, j, e.clone());
+                    d.set(j, i, e);
+                }
+            }
+            d
+        })
+        .collect();
+    let c = christoffel(&dm, &qd);
+    let cqd = rnea(model, &params, &q, Some(&qd), None, [0.0; 3]);
+    let g = rnea(model, &params, &q, None, None, model.gravity);
+    let tau = rnea(model, &params, &q, Some(&qd), Some(&qdd), model.gravity);
+    let ke = kinetic_energy(model, &params, &q, &qd);
+    let pe = potential_energy(model, &params, &q);
+    let frames = frame_poses(model, &q);
+
+    let ids = |v: &[Sym]| ctx.ids(v);
+    let mass_matrix = ids(m.entries());
+    let coriolis_matrix = ids(c.entries());
+    let coriolis_times_qd = ids(&cqd);
+    let gravity = ids(&g);
+    let inverse_dynamics = ids(&tau);
+    let kinetic_energy = ctx.id(&ke);
+    let potential_energy = ctx.id(&pe);
+    let frames = frames
+        .iter()
+        .map(|(r, p)| {
+            let rot: Vec<Sym> = r.0.iter().flatten().cloned().collect();
+            let rot = ids(&rot);
+            let pos = ids(&p.0);
+            (
+                std::array::from_fn(|i| rot[i]),
+                std::array::from_fn(|i| pos[i]),
+            )
+        })
+        .collect();
+    drop((q, qd, qdd, params, m, dm, c, cqd, g, tau, ke, pe));
+    SymbolicDynamics {
+        graph: ctx.into_graph(),
+        dof: n,
+        mass_matrix,
+        coriolis_matrix,
+        coriolis_times_qd,
+        gravity,
+        inverse_dynamics,
+        kinetic_energy,
+        potential_energy,
+        frames,
+    }
+}
