@@ -1,0 +1,374 @@
+//! Simplifying constructors. Every rule is local (looks at most two levels down), so
+//! construction stays O(1) per node.
+//!
+//! Canonical form maintained in a simplifying graph:
+//! - a product with a constant factor is `Mul(Const c, x)` with `c ∉ {0, 1, −1}` (unless
+//!   `x` depends on a NaN/inf constant) and `x` itself neither a constant, a `Neg` nor a
+//!   constant multiple;
+//! - operands of `Add` and of non-constant `Mul` are ordered by id;
+//! - negations are pulled outward: no `Neg(Neg x)`, `Neg(Sub ..)`, `Neg(Mul(Const, ..))`.
+
+use super::graph::{Graph, Id, Leaf, Node};
+
+impl Graph {
+    /// Split `id` into `(k, base)` with `id = k · base` (`base = None` means `id = k`).
+    fn split(&self, id: Id) -> (f64, Option<Id>) {
+        match *self.node(id) {
+            Node::Const(c) => (c, None),
+            Node::Neg(x) => (-1.0, Some(x)),
+            Node::Mul(a, x) => match *self.node(a) {
+                Node::Const(c) => (c, Some(x)),
+                _ => (1.0, Some(id)),
+            },
+            _ => (1.0, Some(id)),
+        }
+    }
+
+    /// `k · x` in canonical form, `x` a base (as returned by `split`).
+    fn scale(&mut self, k: f64, x: Option<Id>) -> Id {
+        let Some(x) = x else {
+            return self.constant(k);
+        };
+        if k == 1.0 {
+            x
+        } else if k == -1.0 {
+            self.neg(x)
+        } else if k == 0.0 && !self.is_nonfinite(x) {
+            self.constant(0.0)
+        } else {
+            let c = self.constant(k);
+            self.intern(Node::Mul(c, x))
+        }
+    }
+
+    fn is_zero(&self, id: Id) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    /// `Some(x)` if `id` is `x·x` (or `x^2`).
+    fn square_of(&self, id: Id) -> Option<Id> {
+        match *self.node(id) {
+            Node::Mul(a, b) if a == b => Some(a),
+            Node::Powi(a, 2) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// Whether `u + v` is `sin²x + cos²x` (either order).
+    fn is_pythagorean(&self, u: Id, v: Id) -> bool {
+        let (Some(s), Some(c)) = (self.square_of(u), self.square_of(v)) else {
+            return false;
+        };
+        let pair = |s: Id, c: Id| match (self.node(s), self.node(c)) {
+            (Node::Leaf(Leaf::SinQ(i)), Node::Leaf(Leaf::CosQ(j))) => i == j,
+            (Node::Sin(x), Node::Cos(y)) => x == y,
+            _ => false,
+        };
+        pair(s, c) || pair(c, s)
+    }
+
+    fn ordered(a: Id, b: Id) -> (Id, Id) {
+        if a <= b {
+            (a, b)
+        } else {
+            (b, a)
+        }
+    }
+
+    /// `a + b`.
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Add(a, b));
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.constant(x + y);
+        }
+        if self.is_zero(a) {
+            return b;
+        }
+        if self.is_zero(b) {
+            return a;
+        }
+        let (ka, xa) = self.split(a);
+        let (kb, xb) = self.split(b);
+        if let (Some(u), Some(v)) = (xa, xb) {
+            if u == v && !self.is_nonfinite(u) {
+                return self.scale(ka + kb, Some(u));
+            }
+            if ka == kb && self.is_pythagorean(u, v) {
+                return self.constant(ka);
+            }
+            if kb < 0.0 {
+                // a + (−k)·v → a − k·v
+                let t = self.scale(-kb, Some(v));
+                return self.sub(a, t);
+            }
+            if ka < 0.0 {
+                let t = self.scale(-ka, Some(u));
+                return self.sub(b, t);
+            }
+        }
+        let (a, b) = Self::ordered(a, b);
+        self.intern(Node::Add(a, b))
+    }
+
+    /// `a − b`.
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Sub(a, b));
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.constant(x - y);
+        }
+        if self.is_zero(b) {
+            return a;
+        }
+        if self.is_zero(a) {
+            return self.neg(b);
+        }
+        let (ka, xa) = self.split(a);
+        let (kb, xb) = self.split(b);
+        if let (Some(u), Some(v)) = (xa, xb) {
+            if u == v && !self.is_nonfinite(u) {
+                return self.scale(ka - kb, Some(u));
+            }
+            if kb < 0.0 {
+                // a − (−k)·v → a + k·v
+                let t = self.scale(-kb, Some(v));
+                return self.add(a, t);
+            }
+            if ka < 0.0 {
+                // (−k)·u − b → −(k·u + b)
+                let t = self.scale(-ka, Some(u));
+                let s = self.add(t, b);
+                return self.neg(s);
+            }
+        }
+        self.intern(Node::Sub(a, b))
+    }
+
+    /// `a · b`.
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Mul(a, b));
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.constant(x * y);
+        }
+        let (ka, xa) = self.split(a);
+        let (kb, xb) = self.split(b);
+        let k = ka * kb;
+        let base = match (xa, xb) {
+            (Some(u), Some(v)) => {
+                if k == 0.0 && !self.is_nonfinite(u) && !self.is_nonfinite(v) {
+                    return self.constant(0.0);
+                }
+                let (u, v) = Self::ordered(u, v);
+                Some(self.intern(Node::Mul(u, v)))
+            }
+            (Some(u), None) | (None, Some(u)) => Some(u),
+            (None, None) => None,
+        };
+        self.scale(k, base)
+    }
+
+    /// `a / b`.
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Div(a, b));
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.constant(x / y);
+        }
+        if let Some(c) = self.as_const(b) {
+            if c == 1.0 {
+                return a;
+            }
+            if c == -1.0 {
+                return self.neg(a);
+            }
+            let r = 1.0 / c;
+            if c.is_finite() && c != 0.0 && r.is_finite() && r != 0.0 {
+                // x / c → (1/c)·x: one rounding more, one division less.
+                let r = self.constant(r);
+                return self.mul(r, a);
+            }
+            return self.intern(Node::Div(a, b));
+        }
+        if self.is_zero(a) && !self.is_nonfinite(b) {
+            return a;
+        }
+        let (ka, xa) = self.split(a);
+        let (kb, xb) = self.split(b);
+        let k = ka / kb;
+        let Some(v) = xb else {
+            return self.intern(Node::Div(a, b));
+        };
+        if !(kb.is_finite() && kb != 0.0 && k.is_finite() && k != 0.0) {
+            return self.intern(Node::Div(a, b));
+        }
+        match xa {
+            // c / (k·v) → (c/k) / v
+            None => {
+                let c = self.constant(k);
+                self.intern(Node::Div(c, v))
+            }
+            // (ka·u) / (kb·v) → (ka/kb)·(u/v)
+            Some(u) => {
+                let q = self.intern(Node::Div(u, v));
+                self.scale(k, Some(q))
+            }
+        }
+    }
+
+    /// `−a`.
+    pub fn neg(&mut self, a: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Neg(a));
+        }
+        match *self.node(a) {
+            Node::Const(c) => self.constant(-c),
+            Node::Neg(x) => x,
+            Node::Sub(x, y) => self.sub(y, x),
+            Node::Mul(c, x) => match self.as_const(c) {
+                Some(k) => self.scale(-k, Some(x)),
+                None => self.intern(Node::Neg(a)),
+            },
+            _ => self.intern(Node::Neg(a)),
+        }
+    }
+
+    /// `sin a`; `sin(q_i)` becomes the leaf [`Leaf::SinQ`]`(i)` (also without
+    /// simplification).
+    pub fn sin(&mut self, a: Id) -> Id {
+        if let Node::Leaf(Leaf::Q(i)) = *self.node(a) {
+            return self.leaf(Leaf::SinQ(i));
+        }
+        if !self.simplify {
+            return self.intern(Node::Sin(a));
+        }
+        match *self.node(a) {
+            Node::Const(c) => self.constant(c.sin()),
+            Node::Neg(x) => {
+                let s = self.sin(x);
+                self.neg(s)
+            }
+            _ => self.intern(Node::Sin(a)),
+        }
+    }
+
+    /// `cos a`; `cos(q_i)` becomes the leaf [`Leaf::CosQ`]`(i)` (also without
+    /// simplification).
+    pub fn cos(&mut self, a: Id) -> Id {
+        if let Node::Leaf(Leaf::Q(i)) = *self.node(a) {
+            return self.leaf(Leaf::CosQ(i));
+        }
+        if !self.simplify {
+            return self.intern(Node::Cos(a));
+        }
+        match *self.node(a) {
+            Node::Const(c) => self.constant(c.cos()),
+            Node::Neg(x) => self.cos(x),
+            _ => self.intern(Node::Cos(a)),
+        }
+    }
+
+    /// `tan a`.
+    pub fn tan(&mut self, a: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Tan(a));
+        }
+        match *self.node(a) {
+            Node::Const(c) => self.constant(c.tan()),
+            Node::Neg(x) => {
+                let t = self.tan(x);
+                self.neg(t)
+            }
+            _ => self.intern(Node::Tan(a)),
+        }
+    }
+
+    /// `exp a`.
+    pub fn exp(&mut self, a: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Exp(a));
+        }
+        match self.as_const(a) {
+            Some(c) => self.constant(c.exp()),
+            None => self.intern(Node::Exp(a)),
+        }
+    }
+
+    /// Natural logarithm of `a`.
+    pub fn ln(&mut self, a: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Ln(a));
+        }
+        match self.as_const(a) {
+            Some(c) => self.constant(c.ln()),
+            None => self.intern(Node::Ln(a)),
+        }
+    }
+
+    /// Square root of `a`.
+    pub fn sqrt(&mut self, a: Id) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Sqrt(a));
+        }
+        match self.as_const(a) {
+            Some(c) => self.constant(c.sqrt()),
+            None => self.intern(Node::Sqrt(a)),
+        }
+    }
+
+    /// `a^n` (as `f64::powi`). Simplified: `x^0 → 1`, `x^1 → x`, `x^2 → x·x`,
+    /// `x^−1 → 1/x`, `(x^m)^n → x^(mn)`, `(−x)^n → ±x^n`, `(k·x)^n → k^n·x^n`.
+    pub fn powi(&mut self, a: Id, n: i32) -> Id {
+        if !self.simplify {
+            return self.intern(Node::Powi(a, n));
+        }
+        if let Some(c) = self.as_const(a) {
+            return self.constant(c.powi(n));
+        }
+        match n {
+            0 => return self.constant(1.0),
+            1 => return a,
+            _ => {}
+        }
+        match *self.node(a) {
+            Node::Powi(x, m) => {
+                if let Some(mn) = m.checked_mul(n) {
+                    return self.powi(x, mn);
+                }
+            }
+            Node::Mul(x, y) if x == y => {
+                if let Some(mn) = n.checked_mul(2) {
+                    return self.powi(x, mn);
+                }
+            }
+            Node::Neg(x) => {
+                let p = self.powi(x, n);
+                return if n % 2 == 0 { p } else { self.neg(p) };
+            }
+            Node::Mul(c, x) => {
+                if let Some(k) = self.as_const(c) {
+                    let kn = k.powi(n);
+                    if kn.is_finite() && kn != 0.0 {
+                        let p = self.powi(x, n);
+                        let kn = self.constant(kn);
+                        return self.mul(kn, p);
+                    }
+                }
+            }
+            _ => {}
+        }
+        match n {
+            2 => self.intern(Node::Mul(a, a)),
+            -1 => {
+                let one = self.constant(1.0);
+                self.div(one, a)
+            }
+            _ => self.intern(Node::Powi(a, n)),
+        }
+    }
+}
