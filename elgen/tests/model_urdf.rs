@@ -976,3 +976,152 @@ fn line_numbers_are_reported() {
     // robot() puts the XML declaration on line 1 and <robot> on line 2
     assert!(e.to_string().contains("test.urdf:6:"), "{e}");
 }
+
+// ---------------------------------------------------------------------------------------
+// Descriptions and sidecars
+
+use elgen::description::{self, Description};
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("elgen-model-test-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn two_link_sidecar_is_picked_up() {
+    let (m, info) =
+        description::load_with_sidecar(&robots().join("two_link.urdf"), &ModelOptions::new())
+            .unwrap();
+    assert!(info.sidecar);
+    assert_eq!(
+        info.description.as_deref(),
+        Some(robots().join("two_link.elgen.toml").as_path())
+    );
+    assert_eq!(m.dof(), 2);
+    assert_eq!(m.bodies[0].armature, Value::Const(5.0));
+    assert_eq!(m.bodies[1].armature, Value::Const(5.0));
+    let names: Vec<_> = m.parameters.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["link1_mass", "link2_mass"]);
+    assert_eq!(m.default_parameters(), [0.5, 1.5]);
+
+    // caller overrides layer on top of the sidecar
+    let over = ModelOptions::new()
+        .with_armature("joint1", 1.0)
+        .with_symbolic("joint2.armature")
+        .with_gravity([0.0, 0.0, -1.62]);
+    let (m, info) = description::load_with_sidecar(&robots().join("two_link.urdf"), &over).unwrap();
+    assert_eq!(m.bodies[0].armature, Value::Const(1.0));
+    assert_eq!(m.bodies[1].armature, Value::Param(2));
+    assert_eq!(m.parameters[2].name, "joint2_armature");
+    assert_eq!(m.parameters[2].default, 5.0);
+    assert_eq!(m.gravity, [0.0, 0.0, -1.62]);
+    assert_eq!(info.options.armature()["joint2"], 5.0);
+}
+
+#[test]
+fn no_sidecar_is_reported() {
+    let (m, info) =
+        description::load_with_sidecar(&robots().join("ur5_robot.urdf"), &ModelOptions::new())
+            .unwrap();
+    assert!(!info.sidecar && info.description.is_none());
+    assert_eq!(m.dof(), 6);
+}
+
+#[test]
+fn standalone_description() {
+    let dir = temp_dir("standalone");
+    let panda = robots().join("panda.urdf");
+    let toml_path = dir.join("panda_arm.toml");
+    std::fs::write(
+        &toml_path,
+        format!(
+            "urdf = {:?}\n[locked]\npanda_finger_joint1 = 0.02\n[parameters]\nsymbolic = [\"panda_hand.mass\"]\n",
+            panda.display().to_string()
+        ),
+    )
+    .unwrap();
+    let (m, info) = description::load_any(&toml_path, &ModelOptions::new()).unwrap();
+    assert_eq!(m.dof(), 7);
+    assert!(!info.sidecar);
+    assert_eq!(info.description.as_deref(), Some(toml_path.as_path()));
+    // the hand is lumped into link 7's body
+    assert_eq!(m.parameters[0].name, "panda_hand_mass");
+    assert_eq!(m.parameters[0].default, 0.73);
+    // relative urdf path, resolved beside the toml
+    std::fs::copy(&panda, dir.join("p.urdf")).unwrap();
+    std::fs::write(dir.join("rel.toml"), "urdf = \"p.urdf\"\n").unwrap();
+    let d = Description::load(&dir.join("rel.toml")).unwrap();
+    assert_eq!(d.urdf_path(), Some(dir.join("p.urdf")));
+    assert_eq!(d.load_model(&ModelOptions::new()).unwrap().0.dof(), 8);
+    // errors in the URDF referred to name the URDF
+    std::fs::write(
+        dir.join("bad.toml"),
+        "urdf = \"p.urdf\"\n[armature]\nnope = 1.0\n",
+    )
+    .unwrap();
+    let e = description::load_any(&dir.join("bad.toml"), &ModelOptions::new()).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownJoint { .. }), "{e}");
+    assert!(
+        e.to_string().contains("p.urdf") && e.to_string().contains("nope"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_sidecar_errors() {
+    let dir = temp_dir("sidecar");
+    let urdf_path = dir.join("arm.urdf");
+    std::fs::copy(robots().join("two_link.urdf"), &urdf_path).unwrap();
+    // unknown key
+    std::fs::write(
+        dir.join("arm.elgen.toml"),
+        "[armature]\njoint1 = 5.0\n[extras]\nx = 1\n",
+    )
+    .unwrap();
+    let e = description::load_with_sidecar(&urdf_path, &ModelOptions::new()).unwrap_err();
+    assert!(matches!(e, ModelError::Description { .. }), "{e}");
+    let s = e.to_string();
+    assert!(
+        s.contains("arm.elgen.toml:3:") && s.contains("extras"),
+        "{s}"
+    );
+    // a sidecar naming another URDF
+    std::fs::write(dir.join("arm.elgen.toml"), "urdf = \"other.urdf\"\n").unwrap();
+    let e = description::load_with_sidecar(&urdf_path, &ModelOptions::new()).unwrap_err();
+    assert!(e.to_string().contains("different URDF"), "{e}");
+    // naming itself is fine
+    std::fs::write(
+        dir.join("arm.elgen.toml"),
+        "urdf = \"arm.urdf\"\n[armature]\njoint1 = 1.0\njoint2 = 1.0\n",
+    )
+    .unwrap();
+    let (m, info) = description::load_with_sidecar(&urdf_path, &ModelOptions::new()).unwrap();
+    assert!(info.sidecar);
+    assert_eq!(m.bodies[1].armature, Value::Const(1.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn show_error_messages() {
+    // Not an assertion test: prints a sample of messages (cargo test -- --nocapture).
+    let xml = robot(&format!(
+        "<link name=\"base\"/>{}{}",
+        link("a"),
+        joint("jx", "revolute", "base", "a", r#"<axis xyz="0 0 0"/>"#)
+    ));
+    println!("{}", err(&xml));
+    println!(
+        "{}",
+        err(&one_link_with(&inertial(
+            "1",
+            ["1", "0", "0", "1", "0", "3"]
+        )))
+    );
+    println!("{}", err("<robot name=\"t\">\n<link name=\"a\">\n</robot>"));
+    println!(
+        "{}",
+        Description::from_str("[options]\nmimc = 1\n", std::path::Path::new("d.toml")).unwrap_err()
+    );
+}

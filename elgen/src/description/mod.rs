@@ -1,1 +1,443 @@
 //! The elgen description format (TOML): what a URDF cannot say.
+//!
+//! A description either stands alone and names its URDF (`urdf = "robot.urdf"`,
+//! relative to the TOML file), or is a *sidecar*: `foo.elgen.toml` beside `foo.urdf`,
+//! picked up automatically by [`load_with_sidecar`] (the `urdf` key may then be omitted;
+//! if given it must name that same URDF).
+//!
+//! ```toml
+//! urdf = "two_link.urdf"        # optional in a sidecar; relative to this file
+//! gravity = [0.0, 0.0, -9.81]   # optional, m/s^2 in the base frame
+//!
+//! [armature]                    # rotor inertia per joint [kg m^2] (prismatic: [kg])
+//! joint1 = 5.0
+//!
+//! [parameters]                  # which inertial parameters stay symbolic
+//! symbolic = ["link1.mass", "link2.mass"]
+//!
+//! [locked]                      # joints locked at a value (rad or m)
+//! panda_finger_joint1 = 0.02
+//!
+//! [options]
+//! mimic = "coupled"             # or "independent"
+//! snap_tolerance = 1e-9         # or false to disable snapping
+//! ```
+//!
+//! Each section is its own struct with `deny_unknown_fields`, so a misspelt key is an
+//! error naming the file, the line and the key ([`ModelError::Description`]). Later
+//! features add sections here.
+//!
+//! Options given by the caller (say, from the command line) are layered on top of the
+//! file's with [`ModelOptions::merged_with`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::model::error::{Line, ModelError};
+use crate::model::options::{MimicMode, ModelOptions};
+use crate::model::{urdf, Model};
+
+/// A parsed description file.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Description {
+    /// The URDF, relative to the description file (see [`Description::urdf_path`]).
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// Gravity in the base frame [m/s²].
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+    /// Armature (reflected rotor inertia) per joint name.
+    #[serde(default)]
+    pub armature: BTreeMap<String, f64>,
+    /// `[parameters]`: symbolic parameters.
+    #[serde(default)]
+    pub parameters: ParametersSection,
+    /// `[locked]`: joints locked at a value.
+    #[serde(default)]
+    pub locked: BTreeMap<String, f64>,
+    /// `[options]`: reader options.
+    #[serde(default)]
+    pub options: OptionsSection,
+    /// The file this description was read from (not part of the TOML).
+    #[serde(skip)]
+    pub path: PathBuf,
+}
+
+/// The `[parameters]` section.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParametersSection {
+    /// Selectors of parameters kept symbolic (see [`crate::model::options`]).
+    #[serde(default)]
+    pub symbolic: Vec<String>,
+}
+
+/// The `[options]` section.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptionsSection {
+    /// Mimic handling.
+    #[serde(default)]
+    pub mimic: Option<MimicMode>,
+    /// Snapping tolerance: a number, or `false` to disable (`true` = the default).
+    #[serde(default)]
+    pub snap_tolerance: Option<SnapSetting>,
+}
+
+/// Value of `snap_tolerance`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum SnapSetting {
+    /// A tolerance.
+    Tolerance(f64),
+    /// `false`: no snapping; `true`: the default tolerance.
+    Enabled(bool),
+}
+
+/// What was loaded, for the caller to report (e.g. the CLI saying it used a sidecar).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadInfo {
+    /// The URDF read.
+    pub urdf: PathBuf,
+    /// The description file used, if any (a sidecar or the file given).
+    pub description: Option<PathBuf>,
+    /// Whether that description was picked up automatically as a sidecar.
+    pub sidecar: bool,
+    /// The effective options (description, then caller overrides).
+    pub options: ModelOptions,
+}
+
+fn desc_err(file: &Path, line: Option<u32>, key: Option<String>, message: String) -> ModelError {
+    ModelError::Description {
+        file: file.to_path_buf(),
+        line: Line(line),
+        key,
+        message,
+    }
+}
+
+/// Line (1-based) and dotted key at byte `pos` of a TOML text.
+fn locate(text: &str, pos: usize) -> (u32, Option<String>) {
+    let pos = pos.min(text.len());
+    let before = text.get(..pos).unwrap_or("");
+    let line_no = before.matches('\n').count() as u32 + 1;
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_end = text[line_start..]
+        .find('\n')
+        .map(|i| line_start + i)
+        .unwrap_or(text.len());
+    let line = text.get(line_start..line_end).unwrap_or("").trim();
+    let header = |l: &str| -> Option<String> {
+        let l = l.trim();
+        if l.starts_with('[') {
+            let inner = l.trim_start_matches('[');
+            let inner = inner.split(']').next().unwrap_or("");
+            Some(inner.trim().to_string())
+        } else {
+            None
+        }
+    };
+    if let Some(h) = header(line) {
+        return (line_no, Some(h));
+    }
+    let key = line
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_string())
+        .filter(|k| !k.is_empty());
+    let section = text[..line_start]
+        .lines()
+        .rev()
+        .find_map(|l| header(l.split('#').next().unwrap_or("")));
+    let full = match (section, key) {
+        (Some(s), Some(k)) => Some(format!("{s}.{k}")),
+        (None, Some(k)) => Some(k),
+        (Some(s), None) => Some(s),
+        (None, None) => None,
+    };
+    (line_no, full)
+}
+
+impl Description {
+    /// Reads and parses a description file.
+    pub fn load(path: &Path) -> Result<Description, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_str(&text, path)
+    }
+
+    /// Parses description text; `path` is used in messages and to resolve `urdf`.
+    pub fn from_str(text: &str, path: &Path) -> Result<Description, ModelError> {
+        let mut d: Description = toml::from_str(text).map_err(|e| {
+            let (line, key) = match e.span() {
+                Some(s) => {
+                    let (l, k) = locate(text, s.start);
+                    (Some(l), k)
+                }
+                None => (None, None),
+            };
+            desc_err(path, line, key, e.message().trim().to_string())
+        })?;
+        d.path = path.to_path_buf();
+        if let Some(g) = d.gravity {
+            if g.iter().any(|v| !v.is_finite()) {
+                return Err(desc_err(
+                    path,
+                    None,
+                    Some("gravity".into()),
+                    "must be finite".into(),
+                ));
+            }
+        }
+        if let Some(SnapSetting::Tolerance(t)) = d.options.snap_tolerance {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(desc_err(
+                    path,
+                    None,
+                    Some("options.snap_tolerance".into()),
+                    format!("{t} must be finite and >= 0"),
+                ));
+            }
+        }
+        Ok(d)
+    }
+
+    /// The URDF path resolved relative to the description file, if the file names one.
+    pub fn urdf_path(&self) -> Option<PathBuf> {
+        let u = self.urdf.as_ref()?;
+        if u.is_absolute() {
+            return Some(u.clone());
+        }
+        let dir = self.path.parent().unwrap_or(Path::new(""));
+        Some(dir.join(u))
+    }
+
+    /// The model options this description sets (unset ones keep their defaults, so a
+    /// caller's overrides can be layered on with [`ModelOptions::merged_with`]).
+    pub fn model_options(&self) -> ModelOptions {
+        let mut o = ModelOptions::new();
+        if let Some(g) = self.gravity {
+            o = o.with_gravity(g);
+        }
+        for (j, &a) in &self.armature {
+            o = o.with_armature(j.clone(), a);
+        }
+        for s in &self.parameters.symbolic {
+            o = o.with_symbolic(s.clone());
+        }
+        for (j, &v) in &self.locked {
+            o = o.with_locked(j.clone(), v);
+        }
+        if let Some(m) = self.options.mimic {
+            o = o.with_mimic(m);
+        }
+        match self.options.snap_tolerance {
+            Some(SnapSetting::Tolerance(t)) => o = o.with_snap_tolerance(Some(t)),
+            Some(SnapSetting::Enabled(false)) => o = o.with_snap_tolerance(None),
+            Some(SnapSetting::Enabled(true)) => {
+                o = o.with_snap_tolerance(Some(crate::model::options::DEFAULT_SNAP_TOLERANCE))
+            }
+            None => {}
+        }
+        o
+    }
+
+    /// Loads the URDF this description names, with its options and then `overrides`.
+    pub fn load_model(&self, overrides: &ModelOptions) -> Result<(Model, LoadInfo), ModelError> {
+        let Some(urdf_path) = self.urdf_path() else {
+            return Err(desc_err(
+                &self.path,
+                None,
+                Some("urdf".into()),
+                "missing: name the URDF file (relative to this description)".into(),
+            ));
+        };
+        self.load_model_from(&urdf_path, overrides, false)
+    }
+
+    fn load_model_from(
+        &self,
+        urdf_path: &Path,
+        overrides: &ModelOptions,
+        sidecar: bool,
+    ) -> Result<(Model, LoadInfo), ModelError> {
+        let options = self.model_options().merged_with(overrides);
+        let model = urdf::load(urdf_path, &options)?;
+        Ok((
+            model,
+            LoadInfo {
+                urdf: urdf_path.to_path_buf(),
+                description: Some(self.path.clone()),
+                sidecar,
+                options,
+            },
+        ))
+    }
+}
+
+/// The sidecar description path of a URDF: `foo.urdf` → `foo.elgen.toml` (same folder).
+pub fn sidecar_path(urdf: &Path) -> PathBuf {
+    urdf.with_extension("elgen.toml")
+}
+
+/// Loads a URDF, applying its sidecar description (`foo.elgen.toml` beside `foo.urdf`)
+/// when one exists, then `overrides`. [`LoadInfo::sidecar`] tells whether one was used.
+///
+/// ```
+/// use elgen::description::load_with_sidecar;
+/// use elgen::model::options::ModelOptions;
+/// use std::path::Path;
+/// let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/two_link.urdf");
+/// let (model, info) = load_with_sidecar(&urdf, &ModelOptions::default())?;
+/// assert!(info.sidecar);
+/// assert_eq!(model.parameters[0].name, "link1_mass");
+/// # Ok::<(), elgen::model::error::ModelError>(())
+/// ```
+pub fn load_with_sidecar(
+    urdf_path: &Path,
+    overrides: &ModelOptions,
+) -> Result<(Model, LoadInfo), ModelError> {
+    let side = sidecar_path(urdf_path);
+    if !side.is_file() {
+        let model = urdf::load(urdf_path, overrides)?;
+        return Ok((
+            model,
+            LoadInfo {
+                urdf: urdf_path.to_path_buf(),
+                description: None,
+                sidecar: false,
+                options: overrides.clone(),
+            },
+        ));
+    }
+    let d = Description::load(&side)?;
+    if let Some(named) = d.urdf_path() {
+        let same = match (named.canonicalize(), urdf_path.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => named == urdf_path,
+        };
+        if !same {
+            return Err(desc_err(
+                &side,
+                None,
+                Some("urdf".into()),
+                format!(
+                    "this sidecar of {} names a different URDF, {}",
+                    urdf_path.display(),
+                    named.display()
+                ),
+            ));
+        }
+    }
+    d.load_model_from(urdf_path, overrides, true)
+}
+
+/// Loads a model from a description (`*.toml`) or a URDF (with its sidecar, if any).
+pub fn load_any(path: &Path, overrides: &ModelOptions) -> Result<(Model, LoadInfo), ModelError> {
+    if path.extension().is_some_and(|e| e == "toml") {
+        Description::load(path)?.load_model(overrides)
+    } else {
+        load_with_sidecar(path, overrides)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Description, ModelError> {
+        Description::from_str(text, Path::new("/x/robot.elgen.toml"))
+    }
+
+    #[test]
+    fn full_format() {
+        let d = parse(
+            r#"
+urdf = "two_link.urdf"
+gravity = [0.0, 0.0, -1.0]
+[armature]
+joint1 = 5.0
+[parameters]
+symbolic = ["link1.mass"]
+[locked]
+j3 = 0.5
+[options]
+mimic = "independent"
+snap_tolerance = false
+"#,
+        )
+        .unwrap();
+        assert_eq!(d.urdf_path(), Some(PathBuf::from("/x/two_link.urdf")));
+        let o = d.model_options();
+        assert_eq!(o.gravity(), [0.0, 0.0, -1.0]);
+        assert_eq!(o.armature()["joint1"], 5.0);
+        assert_eq!(o.symbolic(), ["link1.mass"]);
+        assert_eq!(o.locked()["j3"], 0.5);
+        assert_eq!(o.mimic(), MimicMode::Independent);
+        assert_eq!(o.snap_tolerance(), None);
+        let d = parse("[options]\nsnap_tolerance = 1e-6\n").unwrap();
+        assert_eq!(d.model_options().snap_tolerance(), Some(1e-6));
+        assert_eq!(parse("").unwrap().model_options(), ModelOptions::new());
+    }
+
+    #[test]
+    fn unknown_keys_name_file_line_key() {
+        let cases = [
+            ("urdf = \"a\"\ngravty = [0.0, 0.0, 1.0]\n", 2, "gravty"),
+            (
+                "[armature]\nj1 = 1.0\n[parameter]\nsymbolic = []\n",
+                3,
+                "parameter",
+            ),
+            (
+                "[parameters]\nsymbolc = [\"a.mass\"]\n",
+                2,
+                "parameters.symbolc",
+            ),
+            ("[options]\nmimic = \"sometimes\"\n", 2, "options.mimic"),
+            ("[armature]\nj1 = \"heavy\"\n", 2, "armature.j1"),
+            ("gravity = [0.0, 1.0]\n", 1, "gravity"),
+            (
+                "[options]\nsnap_tolerance = -1.0\n",
+                0,
+                "options.snap_tolerance",
+            ),
+            ("urdf = \n", 1, "urdf"),
+        ];
+        for (text, line, key) in cases {
+            let e = parse(text).unwrap_err();
+            let s = e.to_string();
+            assert!(matches!(e, ModelError::Description { .. }), "{s}");
+            assert!(s.contains("/x/robot.elgen.toml"), "{s}");
+            if line > 0 {
+                assert!(
+                    s.contains(&format!("robot.elgen.toml:{line}:")),
+                    "{text}: {s}"
+                );
+            }
+            assert!(s.contains(&format!("key `{key}`")), "{text}: {s}");
+        }
+    }
+
+    #[test]
+    fn missing_urdf_key() {
+        let e = parse("")
+            .unwrap()
+            .load_model(&ModelOptions::new())
+            .unwrap_err();
+        assert!(e.to_string().contains("key `urdf`"), "{e}");
+    }
+
+    #[test]
+    fn sidecar_names() {
+        assert_eq!(
+            sidecar_path(Path::new("robots/two_link.urdf")),
+            PathBuf::from("robots/two_link.elgen.toml")
+        );
+        assert_eq!(sidecar_path(Path::new("r")), PathBuf::from("r.elgen.toml"));
+    }
+}

@@ -27,8 +27,10 @@
 
 use std::collections::BTreeMap;
 
-/// How `<mimic>` joints are treated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How `<mimic>` joints are treated (in a description: `mimic = "coupled"` or
+/// `"independent"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum MimicMode {
     /// The mimic joint follows its leader, `q_j = k q_i + c`
     /// ([`Drive::Mimic`](super::Drive::Mimic)); it adds no coordinate.
