@@ -137,10 +137,9 @@ impl Graph {
                 let t = self.scale(-kb, Some(v));
                 return self.add(a, t);
             }
-            if ka < 0.0 {
-                // (−k)·u − b → −(k·u + b)
-                let t = self.scale(-ka, Some(u));
-                let s = self.add(t, b);
+            if ka == -1.0 {
+                // (−u) − b → −(u + b); for other k, (−k)·u − b is as cheap as is.
+                let s = self.add(u, b);
                 return self.neg(s);
             }
         }
