@@ -112,14 +112,19 @@ pub trait Dynamics<const N: usize> {
         tau: &Vector<N>,
     ) -> Result<Vector<N>, DynamicsError> {
         let t = self.terms(q, qd);
-        let chol = t.mass_matrix.cholesky().ok_or_else(|| DynamicsError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-        })?;
+        let chol = t
+            .mass_matrix
+            .cholesky()
+            .ok_or_else(|| DynamicsError::NotPositiveDefinite {
+                q: q.iter().copied().collect(),
+            })?;
         let qdd = chol.solve(&(tau - t.coriolis_times_qd - t.gravity));
         if qdd.iter().all(|x| x.is_finite()) {
             Ok(qdd)
         } else {
-            Err(DynamicsError::NonFinite { what: "forward dynamics q̈" })
+            Err(DynamicsError::NonFinite {
+                what: "forward dynamics q̈",
+            })
         }
     }
 

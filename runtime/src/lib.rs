@@ -1,8 +1,46 @@
 //! Runtime for elgen-generated Euler–Lagrange models.
+//!
+//! - [`Dynamics`]: the contract generated models implement.
+//! - [`Nftsm`] (the paper's nonsingular fast terminal sliding-mode controller) and [`Ntsm`]
+//!   (the conventional nonsingular TSM it is compared with), both generic over the nominal
+//!   model, both [`TrackingController`]s.
+//! - [`Barrier`]: the contract barrier code (generated or hand-written) implements;
+//!   [`SafetyFilter`]: the ECBF-QP filter (paper eq. 34; closed form for one constraint,
+//!   clarabel otherwise) with a robust variant.
+//! - [`sim`]: RK4 / Dormand–Prince closed-loop simulation with zero-order-hold control,
+//!   logs and CSV; [`plot`]: SVG figures; [`scenarios`]: the paper's section 4.
+//! - [`reference`] (feature `reference-models`): the hand-written two-link arm used as a
+//!   test oracle until the generated model replaces it.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod barrier;
+pub mod control;
 pub mod dynamics;
+pub mod filter;
+pub mod metrics;
+pub mod nftsm;
+pub mod ntsm;
+#[cfg(feature = "plots")]
+pub mod plot;
+#[cfg(feature = "reference-models")]
+pub mod reference;
+pub mod scenarios;
+pub mod sim;
 
+pub use barrier::{Barrier, BarrierTerms, JointBox, RelativeDegree};
+pub use control::{
+    ControlError, ControlOutput, GainError, NominalState, ReferenceSample, TrackingController,
+};
 pub use dynamics::{Dynamics, DynamicsError, Matrix, Terms, Vector};
+pub use filter::{
+    Backend, ConstraintReport, EcbfGains, FilterError, FilterOutput, FilterSettings, FilterStatus,
+    QpStatus, SafetyFilter, TorqueLimits,
+};
 pub use nalgebra;
+pub use nftsm::{Nftsm, NftsmGains};
+pub use ntsm::{Ntsm, NtsmGains};
+pub use sim::{
+    simulate, ControlLoop, ControlRecord, Filtered, Integrator, Log, SimConfig, SimError,
+    Trajectory,
+};

@@ -1,0 +1,146 @@
+//! Conventional nonsingular terminal sliding-mode control (paper eq. 7–8 in vector form):
+//! the comparison controller.
+//!
+//! ```text
+//! s = ε1 + C_a sig^(α/β)(ε2)
+//! τ = −M0 [ F_e + (β/α) C_a⁻¹ sig^(2−α/β)(ε2) + (a0 + a1‖q‖ + a2‖q̇‖²) sat(s/δ) + k s ]
+//! F_e = −M0⁻¹ (C0 q̇ + G0) − q̈_d
+//! ```
+//!
+//! Why not the paper's "ANTSM": section 4.1 compares against an "ANTSM" from its
+//! reference [16] with surface `s = σ + C_a ε2^(α/β)` and `τ_eq = −M0 (Π + F)`, but it never
+//! defines `σ` or `Π`, and reference [16] (an arctan-based ATNTSM) could not be identified
+//! well enough to rebuild them. The paper's own Proposition 1 compares NFTSM with the
+//! conventional nonsingular TSM of eq. 7–8, so that is the comparison built here, with
+//! Table 1's `C_a`, `α`, `β`, `k` and the switching gain of the ANTSM's `τ_sw`
+//! (`a_i = b_i` by default), with `sat(s/δ)` in place of `sign` as the paper says it did.
+
+use crate::control::{
+    check_nonnegative, check_positive, sat, sig_scalar, ControlError, ControlOutput, GainError,
+    NominalState, ReferenceSample, TrackingController,
+};
+use crate::dynamics::{Dynamics, Vector};
+
+/// Gains of [`Ntsm`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NtsmGains<const N: usize> {
+    /// Diagonal of `C_a` (> 0).
+    pub c_a: Vector<N>,
+    /// Exponent numerator `α` (> 0).
+    pub alpha: f64,
+    /// Exponent denominator `β` (> 0), with `1 < α/β < 2`.
+    pub beta: f64,
+    /// Linear reaching gain `k` per joint (> 0).
+    pub k: Vector<N>,
+    /// Saturation widths `δ` per joint (> 0).
+    pub delta: Vector<N>,
+    /// Switching gain coefficients `a0, a1, a2` (≥ 0).
+    pub a: [f64; 3],
+}
+
+impl<const N: usize> NtsmGains<N> {
+    /// Table 1: C_a = diag(0.3, 0.4) for two joints (0.3 on every other joint otherwise),
+    /// α = 5, β = 3, k = 2.5, δ = 3.5e-3, a = b = (12, 2.2, 2.8).
+    pub fn paper() -> Self {
+        let mut c_a = Vector::repeat(0.3);
+        if N > 1 {
+            c_a[1] = 0.4;
+        }
+        Self {
+            c_a,
+            alpha: 5.0,
+            beta: 3.0,
+            k: Vector::repeat(2.5),
+            delta: Vector::repeat(3.5e-3),
+            a: [12.0, 2.2, 2.8],
+        }
+    }
+
+    /// Checks positivity, `1 < α/β < 2` and `a ≥ 0`.
+    ///
+    /// # Errors
+    /// The first violated condition.
+    pub fn validate(&self) -> Result<(), GainError> {
+        check_positive("c_a", &self.c_a)?;
+        check_positive("alpha", &Vector::<1>::new(self.alpha))?;
+        check_positive("beta", &Vector::<1>::new(self.beta))?;
+        let ratio = self.alpha / self.beta;
+        if !(ratio > 1.0 && ratio < 2.0) {
+            return Err(GainError::ExponentRatioOutOfRange { ratio });
+        }
+        check_positive("k", &self.k)?;
+        check_positive("delta", &self.delta)?;
+        check_nonnegative("a", &self.a)
+    }
+}
+
+/// The NTSM comparison controller over a nominal model `D`.
+#[derive(Debug, Clone)]
+pub struct Ntsm<D, const N: usize> {
+    model: D,
+    gains: NtsmGains<N>,
+    /// `(β/α) / c_ai`.
+    equiv: Vector<N>,
+    ratio: f64,
+}
+
+impl<D: Dynamics<N>, const N: usize> Ntsm<D, N> {
+    /// A controller on the nominal model `model`.
+    ///
+    /// # Errors
+    /// Invalid gains ([`NtsmGains::validate`]).
+    pub fn new(model: D, gains: NtsmGains<N>) -> Result<Self, GainError> {
+        gains.validate()?;
+        let ratio = gains.alpha / gains.beta;
+        Ok(Self {
+            model,
+            equiv: gains.c_a.map(|c| 1.0 / (ratio * c)),
+            gains,
+            ratio,
+        })
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &NtsmGains<N> {
+        &self.gains
+    }
+
+    /// The sliding variable `s = ε1 + C_a sig^(α/β)(ε2)`.
+    pub fn surface(&self, e1: &Vector<N>, e2: &Vector<N>) -> Vector<N> {
+        let mut s = *e1;
+        for i in 0..N {
+            s[i] += self.gains.c_a[i] * sig_scalar(e2[i], self.ratio);
+        }
+        s
+    }
+}
+
+impl<D: Dynamics<N>, const N: usize> TrackingController<N> for Ntsm<D, N> {
+    fn nominal(&self, q: &Vector<N>, qd: &Vector<N>) -> Result<NominalState<N>, ControlError> {
+        NominalState::evaluate(&self.model, q, qd)
+    }
+
+    fn control(
+        &self,
+        nominal: &NominalState<N>,
+        q: &Vector<N>,
+        qd: &Vector<N>,
+        r: &ReferenceSample<N>,
+    ) -> ControlOutput<N> {
+        let g = &self.gains;
+        let e1 = q - r.q;
+        let e2 = qd - r.qd;
+        let s = self.surface(&e1, &e2);
+        let gain = g.a[0] + g.a[1] * q.norm() + g.a[2] * qd.norm_squared();
+        let mut w = Vector::<N>::zeros();
+        for i in 0..N {
+            w[i] = self.equiv[i] * sig_scalar(e2[i], 2.0 - self.ratio)
+                + gain * sat(s[i] / g.delta[i])
+                + g.k[i] * s[i]
+                - r.qdd[i];
+        }
+        let t = &nominal.terms;
+        let tau = t.coriolis_times_qd + t.gravity - t.mass_matrix * w;
+        ControlOutput { tau, s, rho: gain }
+    }
+}
