@@ -754,14 +754,57 @@ fn unsupported_joint_types() {
         assert!(matches!(e, ModelError::UnsupportedJoint { .. }), "{e}");
         assert_names(&e, &["jf", kind, "not supported yet"]);
     }
-    // an unknown type is reported by urdf-rs
+    // an unknown type
     let xml = robot(&format!(
         "<link name=\"base\"/>{}{}",
         link("a"),
         joint("jf", "wobbly", "base", "a", "")
     ));
     let e = err(&xml);
+    assert!(matches!(e, ModelError::BadAttribute { .. }), "{e}");
+    assert_names(&e, &["jf", "wobbly", "unknown joint type"]);
+}
+
+#[test]
+fn urdf_rs_errors_are_located() {
+    // urdf-rs requires `velocity` in <limit> (URDF < 1.2) and <geometry> in <visual>;
+    // the reader names the element urdf-rs rejected and its line.
+    let xml = robot(&format!(
+        "<link name=\"base\"/>\n{}\n{}",
+        link("a"),
+        joint(
+            "ja",
+            "revolute",
+            "base",
+            "a",
+            r#"<limit lower="0" upper="1"/>"#
+        )
+    ));
+    let e = err(&xml);
     assert!(matches!(e, ModelError::Xml { .. }), "{e}");
+    assert_names(&e, &["test.urdf:5:", "joint \"ja\"", "velocity"]);
+    let xml = robot(&format!(
+        "<link name=\"base\"><visual><origin xyz=\"0 0 0\"/></visual></link>{}{}",
+        link("a"),
+        joint("ja", "revolute", "base", "a", "")
+    ));
+    let e = err(&xml);
+    assert_names(&e, &["test.urdf:3:", "link \"base\"", "geometry"]);
+    // URDF 1.2: a missing velocity means no limit
+    let xml = format!(
+        "<robot name=\"t\" version=\"1.2\"><link name=\"base\"/>{}{}</robot>",
+        link("a"),
+        joint(
+            "ja",
+            "revolute",
+            "base",
+            "a",
+            r#"<limit lower="0" upper="1"/>"#
+        )
+    );
+    let m = parse(&xml).unwrap();
+    assert_eq!(m.bodies[0].limits.velocity, None);
+    assert_eq!(m.bodies[0].limits.upper, Some(1.0));
 }
 
 #[test]
@@ -1124,4 +1167,350 @@ fn show_error_messages() {
         "{}",
         Description::from_str("[options]\nmimc = 1\n", std::path::Path::new("d.toml")).unwrap_err()
     );
+}
+
+// ---------------------------------------------------------------------------------------
+// Property tests: random small trees and random mutations of real URDFs never panic;
+// they give a typed error or a model satisfying the invariants.
+
+use proptest::prelude::*;
+
+/// Invariants every model the reader returns satisfies.
+fn check_invariants(m: &Model) {
+    for (i, b) in m.bodies.iter().enumerate() {
+        if let Some(p) = b.parent {
+            assert!(p < i, "bodies not in topological order");
+        }
+        let n: f64 = b.axis.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((n - 1.0).abs() < 1e-9, "axis {:?}", b.axis);
+        for pose in std::iter::once(&b.origin).chain(b.inertials.iter().map(|i| &i.pose)) {
+            let r = &pose.rotation;
+            for a in 0..3 {
+                for c in 0..3 {
+                    let d: f64 = (0..3).map(|k| r[a][k] * r[c][k]).sum();
+                    let e = if a == c { 1.0 } else { 0.0 };
+                    assert!((d - e).abs() < 1e-6, "rotation not orthonormal: {r:?}");
+                }
+            }
+            assert!(pose.translation.iter().all(|x| x.is_finite()));
+        }
+        match b.drive {
+            Drive::Coordinate(k) => assert_eq!(m.coordinates[k].body, i),
+            Drive::Mimic { coordinate, .. } => assert!(coordinate < m.dof()),
+            Drive::Locked(v) => assert!(v.is_finite()),
+        }
+        for inr in &b.inertials {
+            assert!(inr.mass.default_value(&m.parameters) >= 0.0);
+        }
+    }
+    for (k, c) in m.coordinates.iter().enumerate() {
+        assert_eq!(m.bodies[c.body].drive, Drive::Coordinate(k));
+    }
+    assert!(m
+        .frames
+        .iter()
+        .all(|f| f.body.is_none_or(|b| b < m.bodies.len())));
+    let mut names: Vec<_> = m.parameters.iter().map(|p| p.name.clone()).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(
+        names.len(),
+        m.parameters.len(),
+        "parameter names not unique"
+    );
+}
+
+// Choices for the random trees: index 0.. are valid, the last ones are faults, picked
+// rarely (see `pick`), so that a good share of the trees is valid.
+const TYPES: [&str; 5] = ["revolute", "continuous", "prismatic", "fixed", "floating"];
+const AXES: [&str; 7] = [
+    "0 0 1",
+    "1 0 0",
+    "0 -1 0",
+    "0.3 0.4 0",
+    "0 0 0",
+    "0 1",
+    "nan 0 0",
+];
+const MASSES: [&str; 5] = ["1", "0.5", "2", "-1", "nan"];
+const INERTIAS: [&str; 5] = [
+    r#"ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1""#,
+    r#"ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0""#,
+    r#"ixx="0.2" ixy="0.01" ixz="-0.02" iyy="0.3" iyz="0.03" izz="0.25""#,
+    r#"ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3""#,
+    r#"ixx="1" ixy="2" ixz="0" iyy="1" iyz="0" izz="1""#,
+];
+const ANGLES: [&str; 5] = [
+    "0",
+    "1.57079632679",
+    "-1.5707963267948966",
+    "3.14159265359",
+    "0.3",
+];
+
+/// An index into a choice list whose first `valid` entries are valid: a valid one
+/// 24 times out of 25.
+fn pick(valid: usize, total: usize) -> BoxedStrategy<usize> {
+    prop_oneof![24 => 0..valid, 1 => valid..total].boxed()
+}
+
+#[derive(Debug, Clone)]
+struct RandomJoint {
+    /// Parent link: taken modulo the joint's index + 1 (a valid tree) unless `fault`.
+    parent: usize,
+    kind: usize,
+    axis: Option<usize>,
+    xyz: [i8; 3],
+    rpy: [usize; 3],
+    mimic: Option<(usize, i8)>,
+    /// 0: none; 1: parent link missing; 2: child = parent (cycle); 3: child of two
+    /// joints; 4: parent is a later link (may cycle).
+    fault: usize,
+}
+
+#[derive(Debug, Clone)]
+struct RandomLink {
+    inertial: Option<(usize, usize, [i8; 3])>,
+}
+
+fn random_tree() -> impl Strategy<Value = (Vec<RandomLink>, Vec<RandomJoint>)> {
+    let link = proptest::option::weighted(
+        0.85,
+        (
+            pick(3, MASSES.len()),
+            pick(3, INERTIAS.len()),
+            any::<[i8; 3]>(),
+        ),
+    )
+    .prop_map(|inertial| RandomLink { inertial });
+    (1usize..8).prop_flat_map(move |n| {
+        let joint = (
+            any::<usize>(),
+            prop_oneof![20 => 0usize..4, 1 => Just(4usize)],
+            proptest::option::weighted(0.9, pick(4, AXES.len())),
+            any::<[i8; 3]>(),
+            [0..ANGLES.len(), 0..ANGLES.len(), 0..ANGLES.len()],
+            proptest::option::weighted(0.15, (0..n, any::<i8>())),
+            prop_oneof![40 => Just(0usize), 1 => 1usize..5],
+        )
+            .prop_map(|(parent, kind, axis, xyz, rpy, mimic, fault)| RandomJoint {
+                parent,
+                kind,
+                axis,
+                xyz,
+                rpy,
+                mimic,
+                fault,
+            });
+        (
+            proptest::collection::vec(link.clone(), n + 1),
+            proptest::collection::vec(joint, n),
+        )
+    })
+}
+
+fn tree_xml(links: &[RandomLink], joints: &[RandomJoint]) -> String {
+    let mut s = String::from("<robot name=\"r\">\n");
+    for (i, l) in links.iter().enumerate() {
+        match l.inertial {
+            None => s += &format!("<link name=\"l{i}\"/>\n"),
+            Some((m, inr, c)) => {
+                s += &format!(
+                    "<link name=\"l{i}\"><inertial><origin xyz=\"{} {} {}\"/><mass value=\"{}\"/><inertia {}/></inertial></link>\n",
+                    c[0] as f64 / 50.0,
+                    c[1] as f64 / 50.0,
+                    c[2] as f64 / 50.0,
+                    MASSES[m],
+                    INERTIAS[inr]
+                )
+            }
+        }
+    }
+    let n = links.len();
+    for (j, rj) in joints.iter().enumerate() {
+        // joint j connects link (parent) -> link j + 1
+        let (parent, child) = match rj.fault {
+            1 => (n, j + 1),
+            2 => (j + 1, j + 1),
+            3 => (rj.parent % (j + 1), j.max(1)),
+            4 => (rj.parent % n, j + 1),
+            _ => (rj.parent % (j + 1), j + 1),
+        };
+        s += &format!(
+            "<joint name=\"j{j}\" type=\"{}\"><parent link=\"l{parent}\"/><child link=\"l{child}\"/>",
+            TYPES[rj.kind]
+        );
+        s += &format!(
+            "<origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/>",
+            rj.xyz[0] as f64 / 40.0,
+            rj.xyz[1] as f64 / 40.0,
+            rj.xyz[2] as f64 / 40.0,
+            ANGLES[rj.rpy[0]],
+            ANGLES[rj.rpy[1]],
+            ANGLES[rj.rpy[2]]
+        );
+        if let Some(a) = rj.axis {
+            s += &format!("<axis xyz=\"{}\"/>", AXES[a]);
+        }
+        if let Some((t, k)) = rj.mimic {
+            s += &format!(
+                "<mimic joint=\"j{t}\" multiplier=\"{}\" offset=\"0.1\"/>",
+                k as f64 / 16.0
+            );
+        }
+        s += "<limit lower=\"-1\" upper=\"1\" effort=\"10\" velocity=\"1\"/></joint>\n";
+    }
+    s + "</robot>\n"
+}
+
+fn random_options() -> impl Strategy<Value = ModelOptions> {
+    (
+        any::<bool>(),
+        proptest::option::weighted(0.25, 0usize..3),
+        proptest::option::weighted(0.25, 0usize..3),
+        proptest::option::of(prop::sample::select(vec![
+            "*",
+            "*.mass",
+            "l1.mass",
+            "l2.inertia",
+            "l1.*",
+            "j1.armature",
+            "*.armature",
+            "l0.mass",
+        ])),
+        any::<bool>(),
+    )
+        .prop_map(|(indep, locked, arm, sel, snap)| {
+            let mut o = ModelOptions::new();
+            if indep {
+                o = o.with_mimic(MimicMode::Independent);
+            }
+            if let Some(l) = locked {
+                o = o.with_locked(format!("j{l}"), 0.25);
+            }
+            if let Some(a) = arm {
+                o = o.with_armature(format!("j{a}"), 0.5);
+            }
+            if let Some(s) = sel {
+                o = o.with_symbolic(s);
+            }
+            if !snap {
+                o = o.with_snap_tolerance(None);
+            }
+            o
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn random_trees_never_panic((links, joints) in random_tree(), opts in random_options()) {
+        let xml = tree_xml(&links, &joints);
+        match urdf::from_str(&xml, "random.urdf", &opts) {
+            Ok(m) => check_invariants(&m),
+            Err(e) => {
+                let s = e.to_string();
+                prop_assert!(s.contains("random.urdf"), "{}", s);
+            }
+        }
+    }
+}
+
+/// Edits applied to a valid URDF.
+#[derive(Debug, Clone)]
+enum Mutation {
+    Delete(usize, usize),
+    Insert(usize, &'static str),
+    Digit(usize, char),
+}
+
+const SNIPPETS: [&str; 18] = [
+    "<",
+    ">",
+    "/>",
+    "\"",
+    "0",
+    "-",
+    " nan",
+    "<joint name=\"x\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"x\"/></joint>",
+    "</link>",
+    "<link name=\"x\"/>",
+    "&amp;",
+    "&",
+    "1e400",
+    "<!-- c -->",
+    "é",
+    " ",
+    "<mimic joint=\"joint1\"/>",
+    "<inertial><mass value=\"1\"/></inertial>",
+];
+
+fn mutations(len: usize) -> impl Strategy<Value = Vec<Mutation>> {
+    let m = prop_oneof![
+        (0..len, 1usize..24).prop_map(|(a, n)| Mutation::Delete(a, n)),
+        (0..len, prop::sample::select(SNIPPETS.to_vec())).prop_map(|(a, s)| Mutation::Insert(a, s)),
+        (0..len, prop::char::range('0', '9')).prop_map(|(a, c)| Mutation::Digit(a, c)),
+    ];
+    proptest::collection::vec(m, 1..5)
+}
+
+fn mutate(text: &str, muts: &[Mutation]) -> String {
+    let mut chars: Vec<char> = text.chars().collect();
+    for m in muts {
+        let len = chars.len();
+        match *m {
+            Mutation::Delete(a, n) if len > 0 => {
+                let a = a % len;
+                let b = (a + n).min(len);
+                chars.drain(a..b);
+            }
+            Mutation::Insert(a, s) => {
+                let a = a % (len + 1);
+                chars.splice(a..a, s.chars());
+            }
+            Mutation::Digit(a, c) if len > 0 => {
+                let a = a % len;
+                if chars[a].is_ascii_digit() {
+                    chars[a] = c;
+                } else {
+                    chars.insert(a, c);
+                }
+            }
+            _ => {}
+        }
+    }
+    chars.into_iter().collect()
+}
+
+fn robot_text(name: &str) -> String {
+    std::fs::read_to_string(robots().join(name)).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn mutated_two_link_never_panics(muts in mutations(3000)) {
+        let xml = mutate(&robot_text("two_link.urdf"), &muts);
+        let opts = ModelOptions::new().with_armature("joint1", 5.0).with_armature("joint2", 5.0);
+        if let Ok(m) = urdf::from_str(&xml, "mutated.urdf", &opts) {
+            check_invariants(&m);
+        }
+    }
+
+    #[test]
+    fn mutated_panda_never_panics(muts in mutations(20000)) {
+        let xml = mutate(&robot_text("panda.urdf"), &muts);
+        if let Ok(m) = urdf::from_str(&xml, "mutated.urdf", &ModelOptions::default()) {
+            check_invariants(&m);
+        }
+    }
+
+    #[test]
+    fn mutated_descriptions_never_panic(muts in mutations(400)) {
+        let text = "urdf = \"two_link.urdf\"\ngravity = [0.0, 0.0, -9.81]\n[armature]\njoint1 = 5.0\n[parameters]\nsymbolic = [\"link1.mass\"]\n[locked]\nj = 0.02\n[options]\nmimic = \"coupled\"\nsnap_tolerance = 1e-9\n";
+        let t = mutate(text, &muts);
+        let _ = Description::from_str(&t, std::path::Path::new("m.toml"));
+    }
 }

@@ -261,6 +261,26 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
                 let name = ck.required(node, "<joint>", "name")?.to_string();
                 let element = format!("joint \"{name}\"");
                 let kind = ck.required(node, &element, "type")?.to_string();
+                const TYPES: [&str; 7] = [
+                    "revolute",
+                    "continuous",
+                    "prismatic",
+                    "fixed",
+                    "floating",
+                    "planar",
+                    "spherical",
+                ];
+                if !TYPES.contains(&kind.as_str()) {
+                    return Err(ck.bad(
+                        node,
+                        &element,
+                        "type",
+                        format!(
+                            "unknown joint type \"{kind}\" (URDF has revolute, continuous, \
+                             prismatic, fixed, floating, planar)"
+                        ),
+                    ));
+                }
                 let link_of = |role: &str| -> Result<String, ModelError> {
                     let el = format!("{element} <{role}>");
                     match child_elem(node, role) {
@@ -324,6 +344,53 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
         }
     }
     Ok((robot_name, links, joints))
+}
+
+/// urdf-rs reports errors without context; find the first `<link>` or `<joint>` that
+/// urdf-rs rejects on its own and name it.
+fn locate_urdf_rs_error(xml: &str, file: &str, e: urdf_rs::UrdfError) -> ModelError {
+    let message = format!("{e}");
+    let message = message
+        .strip_prefix("custom: ")
+        .unwrap_or(&message)
+        .to_string();
+    let generic = ModelError::Xml {
+        file: file.to_string(),
+        line: Line(None),
+        message: message.clone(),
+    };
+    let popts = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let Ok(doc) = roxmltree::Document::parse_with_options(xml, popts) else {
+        return generic;
+    };
+    let root = doc.root_element();
+    let version = root
+        .attribute("version")
+        .map(|v| format!(" version=\"{v}\""))
+        .unwrap_or_default();
+    for node in root.children().filter(|n| n.is_element()) {
+        let tag = node.tag_name().name();
+        if tag != "link" && tag != "joint" {
+            continue;
+        }
+        let Some(text) = xml.get(node.range()) else {
+            continue;
+        };
+        let mini = format!("<robot name=\"probe\"{version}>{text}</robot>");
+        if let Err(e) = urdf_rs::read_from_string(&mini) {
+            let m = format!("{e}");
+            let m = m.strip_prefix("custom: ").unwrap_or(&m);
+            return ModelError::Xml {
+                file: file.to_string(),
+                line: line_of(&doc, node),
+                message: format!("{tag} \"{}\": {m}", node.attribute("name").unwrap_or("")),
+            };
+        }
+    }
+    generic
 }
 
 // ---------------------------------------------------------------------------------------
@@ -480,11 +547,8 @@ enum Quantity {
 impl<'a> Reader<'a> {
     fn new(xml: &str, file: &'a str, opts: &'a ModelOptions) -> Result<Self, ModelError> {
         let (name, raw_links, raw_joints) = scan(xml, file)?;
-        let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Xml {
-            file: file.to_string(),
-            line: Line(None),
-            message: format!("urdf-rs: {e}"),
-        })?;
+        let robot =
+            urdf_rs::read_from_string(xml).map_err(|e| locate_urdf_rs_error(xml, file, e))?;
         let consistent = robot.links.len() == raw_links.len()
             && robot.joints.len() == raw_joints.len()
             && robot
