@@ -924,6 +924,17 @@ fn massless_subtree_is_singular() {
     let e = err(&xml);
     assert!(matches!(e, ModelError::SingularMass { .. }), "{e}");
     assert_names(&e, &["jp"]);
+    // a point mass on the axis of a leaf revolute joint
+    let xml = robot(&format!(
+        "<link name=\"base\"/><link name=\"a\">{}</link>{}",
+        r#"<inertial><origin xyz="0 0 0.5"/><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#,
+        joint("jz", "revolute", "base", "a", r#"<axis xyz="0 0 1"/>"#)
+    ));
+    let e = err(&xml);
+    assert!(matches!(e, ModelError::SingularMass { .. }), "{e}");
+    assert_names(&e, &["jz", "axis"]);
+    // off the axis it is fine
+    assert!(parse(&xml.replace(r#"xyz="0 0 0.5""#, r#"xyz="0.1 0 0.5""#)).is_ok());
     // mass further down the subtree is enough
     let xml = robot(&format!(
         "<link name=\"base\"/><link name=\"a\"/>{}{}{}",

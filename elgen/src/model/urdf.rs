@@ -29,7 +29,8 @@
 //! - Limits: `<limit>` attributes as given (`None` when absent or infinite);
 //!   continuous joints have no position limits.
 //! - A coordinate whose moving subtree has no mass, no rotational inertia (revolute) and
-//!   no armature makes `M` singular: an error naming the joint (a structural check).
+//!   no armature makes `M` singular: an error naming the joint (a structural check;
+//!   also caught: a revolute leaf body whose only masses are point masses on its axis).
 //!
 //! # Symbolic parameters
 //! See [`super::options`]. Parameters are created in a fixed order: links in frame
@@ -1254,11 +1255,31 @@ impl<'a> Reader<'a> {
                 has_rot[b] |= t[0] > 0.0 || t[3] > 0.0 || t[5] > 0.0;
             }
         }
+        // A leaf body whose masses are all point masses on its revolute axis gives M_ii = 0.
+        let mut on_axis = vec![true; nb];
+        for (b, body) in bodies.iter().enumerate() {
+            let a = body.axis;
+            for i in &body.inertials {
+                if i.mass.default_value(&parameters) > 0.0 {
+                    let t = i.pose.translation;
+                    let c = [
+                        t[1] * a[2] - t[2] * a[1],
+                        t[2] * a[0] - t[0] * a[2],
+                        t[0] * a[1] - t[1] * a[0],
+                    ];
+                    let n = t.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    if c.iter().map(|x| x * x).sum::<f64>().sqrt() > 1e-12 * (1.0 + n) {
+                        on_axis[b] = false;
+                    }
+                }
+            }
+        }
         for b in (0..nb).rev() {
             if let Some(p) = bodies[b].parent {
                 if p < b {
                     has_mass[p] |= has_mass[b];
                     has_rot[p] |= has_rot[b];
+                    on_axis[p] = false; // not a leaf
                 }
             }
         }
@@ -1278,7 +1299,7 @@ impl<'a> Reader<'a> {
                 }
                 let arm = body.armature.default_value(&parameters) > 0.0;
                 match body.kind {
-                    JointKind::Revolute => arm || has_mass[b] || has_rot[b],
+                    JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
                     JointKind::Prismatic => arm || has_mass[b],
                 }
             });
@@ -1288,7 +1309,10 @@ impl<'a> Reader<'a> {
                     Some(JointKind::Prismatic) => {
                         "the bodies it moves have no mass and it has no armature"
                     }
-                    _ => "the bodies it moves have no mass, no rotational inertia, and it has no armature",
+                    _ => {
+                        "the bodies it moves have no rotational inertia, no mass off its axis, \
+                         and it has no armature"
+                    }
                 };
                 let j = body_joint.get(b).copied().unwrap_or(0);
                 return Err(ModelError::SingularMass {
