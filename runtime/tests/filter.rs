@@ -1,0 +1,335 @@
+//! ECBF-QP filter: closed form against clarabel, torque limits, infeasibility fallback,
+//! relative-degree-1 barriers, the robust tightening, the Lie-derivative formulas.
+
+use elgen_runtime::reference::two_link::{PrintedWall, TwoLink};
+use elgen_runtime::*;
+
+fn box_filter(settings: FilterSettings<2>) -> SafetyFilter<2> {
+    SafetyFilter::new(settings)
+        .unwrap()
+        .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
+        .unwrap()
+}
+
+fn state() -> (Vector<2>, Vector<2>, NominalState<2>) {
+    let (q, qd) = (Vector::<2>::new(0.95, 0.5), Vector::<2>::new(1.5, -0.3));
+    let n = NominalState::evaluate(&TwoLink::paper_nominal(), &q, &qd).unwrap();
+    (q, qd, n)
+}
+
+#[test]
+fn closed_form_matches_clarabel() {
+    let (q, qd, n) = state();
+    let tau = Vector::<2>::new(80.0, -20.0);
+    let mut cf = box_filter(FilterSettings::default());
+    let mut qp = box_filter(FilterSettings {
+        backend: Backend::Clarabel,
+        ..Default::default()
+    });
+    let a = cf.filter(&n, &q, &qd, &tau, 0.0);
+    let b = qp.filter(&n, &q, &qd, &tau, 0.0);
+    assert_eq!(a.status, FilterStatus::Projected);
+    assert_eq!(a.qp, QpStatus::ClosedForm);
+    assert_eq!(b.qp, QpStatus::Solved);
+    assert_eq!((a.active, b.active), (1, 1));
+    assert!(
+        (a.tau - b.tau).norm() < 1e-6 * tau.norm(),
+        "{} vs {}",
+        a.tau,
+        b.tau
+    );
+    // The projected torque sits on the constraint boundary.
+    assert!(cf.report()[0].nominal_margin < 0.0 && cf.report()[0].slack == 0.0);
+}
+
+#[test]
+fn inactive_constraint_returns_nominal_unchanged() {
+    let (q, qd) = (Vector::<2>::new(0.1, 0.2), Vector::<2>::zeros());
+    let n = NominalState::evaluate(&TwoLink::paper_nominal(), &q, &qd).unwrap();
+    let tau = Vector::<2>::new(3.0, -1.0);
+    let mut f = box_filter(FilterSettings::default());
+    let o = f.filter(&n, &q, &qd, &tau, 0.0);
+    assert_eq!(o.status, FilterStatus::Unconstrained);
+    assert_eq!(o.tau, tau);
+}
+
+/// Lie derivatives: L_f h, L_f²h, L_gL_f h agree with finite differences of h along the
+/// nominal model's motion under a torque.
+#[test]
+fn lie_derivatives_match_time_derivatives_of_h() {
+    let m = TwoLink::paper_nominal();
+    let b = PrintedWall::paper();
+    let (q, qd) = (Vector::<2>::new(0.4, 0.9), Vector::<2>::new(0.7, -1.2));
+    let tau = Vector::<2>::new(5.0, -3.0);
+    let n = NominalState::evaluate(&m, &q, &qd).unwrap();
+    let BarrierTerms::Position {
+        gradient,
+        curvature,
+        ..
+    } = b.terms(&q, &qd)
+    else {
+        panic!()
+    };
+    let lf = gradient.dot(&qd);
+    let hdd = curvature + gradient.dot(&n.drift) + n.solve(&gradient).dot(&tau);
+    // Integrate the nominal model ±e with a tiny RK4 step and difference h.
+    let e = 1e-4;
+    let step = |q: Vector<2>, qd: Vector<2>, h: f64| {
+        let f = |q: &Vector<2>, qd: &Vector<2>| (*qd, m.forward_dynamics(q, qd, &tau).unwrap());
+        let k1 = f(&q, &qd);
+        let k2 = f(&(q + k1.0 * (h / 2.0)), &(qd + k1.1 * (h / 2.0)));
+        let k3 = f(&(q + k2.0 * (h / 2.0)), &(qd + k2.1 * (h / 2.0)));
+        let k4 = f(&(q + k3.0 * h), &(qd + k3.1 * h));
+        (
+            q + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (h / 6.0),
+            qd + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (h / 6.0),
+        )
+    };
+    let (qp, qdp) = step(q, qd, e);
+    let (qm, qdm) = step(q, qd, -e);
+    let (hp, h0, hm) = (b.value(&qp, &qdp), b.value(&q, &qd), b.value(&qm, &qdm));
+    assert!(((hp - hm) / (2.0 * e) - lf).abs() < 1e-6);
+    assert!(
+        ((hp - 2.0 * h0 + hm) / (e * e) - hdd).abs() < 1e-4,
+        "{} vs {hdd}",
+        (hp - 2.0 * h0 + hm) / (e * e)
+    );
+}
+
+#[test]
+fn robust_variant_tightens_by_gradient_norm_times_rho() {
+    let (q, qd, n) = state();
+    let tau = Vector::<2>::new(0.0, 0.0);
+    let mut p = box_filter(FilterSettings::default());
+    let mut r = box_filter(FilterSettings {
+        robust: true,
+        ..Default::default()
+    });
+    let _ = p.filter(&n, &q, &qd, &tau, 3.0);
+    let _ = r.filter(&n, &q, &qd, &tau, 3.0);
+    let BarrierTerms::Position { gradient, .. } = scenarios::paper_joint_box().terms(&q, &qd)
+    else {
+        panic!()
+    };
+    let d = p.report()[0].nominal_margin - r.report()[0].nominal_margin;
+    assert!((d - 3.0 * gradient.norm()).abs() < 1e-9);
+}
+
+#[test]
+fn torque_limits_and_several_barriers_use_one_qp_setup() {
+    let (q, qd, n) = state();
+    let limits = TorqueLimits::symmetric(Vector::<2>::new(1000.0, 100.0));
+    let mut f = SafetyFilter::new(FilterSettings {
+        torque_limits: Some(limits),
+        ..Default::default()
+    })
+    .unwrap()
+    .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
+    .unwrap()
+    .with_barrier(PrintedWall::paper(), EcbfGains::paper())
+    .unwrap();
+    for k in 0..50 {
+        let tau = Vector::<2>::new(150.0 + k as f64, -150.0);
+        let o = f.filter(&n, &q, &qd, &tau, 0.0);
+        assert!(o.tau.iter().all(|x| x.is_finite()));
+        assert!(o.tau[0].abs() <= 1000.0 + 1e-6 && o.tau[1].abs() <= 100.0 + 1e-6);
+        assert_eq!(o.status, FilterStatus::Projected, "{o:?} {:?}", f.report());
+        assert_eq!(o.max_slack, 0.0);
+    }
+    assert_eq!(
+        f.qp_setups(),
+        1,
+        "the clarabel solver must be set up once and updated in place"
+    );
+}
+
+#[test]
+fn infeasible_problem_falls_back_to_relaxed_and_reports_it() {
+    // At the box boundary moving outward fast, with a 1 N m torque limit: no admissible
+    // torque satisfies the ECBF condition.
+    let (q, qd) = (Vector::<2>::new(0.999, 0.0), Vector::<2>::new(3.0, 0.0));
+    let n = NominalState::evaluate(&TwoLink::paper_nominal(), &q, &qd).unwrap();
+    let limits = TorqueLimits::symmetric(Vector::<2>::new(1.0, 1.0));
+    let mut f = box_filter(FilterSettings {
+        torque_limits: Some(limits),
+        ..Default::default()
+    });
+    let o = f.filter(&n, &q, &qd, &Vector::<2>::new(50.0, 0.0), 0.0);
+    assert_eq!(o.status, FilterStatus::Relaxed);
+    assert_eq!(o.qp, QpStatus::Infeasible);
+    assert!(o.max_slack > 0.0 && o.max_slack.is_finite());
+    assert!(o.tau.iter().all(|x| x.is_finite()));
+    // The least-violating input pushes inward as hard as the limits allow.
+    assert!((o.tau[0] + 1.0).abs() < 1e-3, "{}", o.tau);
+    assert!(f.report()[0].slack > 0.0);
+}
+
+#[test]
+fn zero_gradient_with_violation_is_relaxed_not_nan() {
+    // A barrier whose gradient vanishes while violated: no input can act.
+    struct Flat;
+    impl Barrier<2> for Flat {
+        fn name(&self) -> &str {
+            "flat"
+        }
+        fn relative_degree(&self) -> RelativeDegree {
+            RelativeDegree::Two
+        }
+        fn terms(&self, _q: &Vector<2>, _qd: &Vector<2>) -> BarrierTerms<2> {
+            BarrierTerms::Position {
+                h: -1.0,
+                gradient: Vector::<2>::zeros(),
+                curvature: 0.0,
+            }
+        }
+    }
+    let (q, qd, n) = state();
+    let mut f = SafetyFilter::new(FilterSettings::default())
+        .unwrap()
+        .with_barrier(Flat, EcbfGains::paper())
+        .unwrap();
+    let tau = Vector::<2>::new(1.0, 2.0);
+    let o = f.filter(&n, &q, &qd, &tau, 0.0);
+    assert_eq!(o.status, FilterStatus::Relaxed);
+    assert_eq!(o.tau, tau);
+    assert_eq!(o.max_slack, 600.0);
+}
+
+#[test]
+fn relative_degree_one_barrier() {
+    // Velocity limit on joint 1: h = 1 − q̇1 (relative degree 1).
+    struct VelLimit;
+    impl Barrier<2> for VelLimit {
+        fn name(&self) -> &str {
+            "q̇1 ≤ 1"
+        }
+        fn relative_degree(&self) -> RelativeDegree {
+            RelativeDegree::One
+        }
+        fn terms(&self, _q: &Vector<2>, qd: &Vector<2>) -> BarrierTerms<2> {
+            BarrierTerms::Velocity {
+                h: 1.0 - qd[0],
+                dh_dq: Vector::<2>::zeros(),
+                dh_dqd: Vector::<2>::new(-1.0, 0.0),
+            }
+        }
+    }
+    assert!(matches!(
+        SafetyFilter::new(FilterSettings::default())
+            .unwrap()
+            .with_barrier(VelLimit, EcbfGains::paper()),
+        Err(FilterError::DegreeMismatch { .. })
+    ));
+    let mut f = SafetyFilter::new(FilterSettings::default())
+        .unwrap()
+        .with_barrier(VelLimit, EcbfGains::first_order(20.0).unwrap())
+        .unwrap();
+    let m = TwoLink::paper_nominal();
+    let (q, qd) = (Vector::<2>::new(0.2, 0.1), Vector::<2>::new(0.99, 0.0));
+    let n = NominalState::evaluate(&m, &q, &qd).unwrap();
+    let o = f.filter(&n, &q, &qd, &Vector::<2>::new(200.0, 0.0), 0.0);
+    assert_eq!(o.status, FilterStatus::Projected);
+    // ḣ = −q̈1 ≥ −20 h  ⇔  q̈1 ≤ 20 (1 − q̇1) = 0.2 with the filtered torque.
+    let qdd = m.forward_dynamics(&q, &qd, &o.tau).unwrap();
+    assert!((qdd[0] - 0.2).abs() < 1e-9, "{}", qdd[0]);
+}
+
+#[test]
+fn bad_settings_are_rejected() {
+    let bad = TorqueLimits {
+        lower: Vector::<2>::new(1.0, 0.0),
+        upper: Vector::<2>::new(0.0, 1.0),
+    };
+    assert_eq!(
+        SafetyFilter::new(FilterSettings {
+            torque_limits: Some(bad),
+            ..Default::default()
+        })
+        .unwrap_err(),
+        FilterError::BadTorqueLimits
+    );
+    assert_eq!(
+        SafetyFilter::<2>::new(FilterSettings {
+            slack_weight: 0.0,
+            ..Default::default()
+        })
+        .unwrap_err(),
+        FilterError::BadSettings
+    );
+}
+
+#[test]
+fn non_finite_nominal_torque_falls_back() {
+    let (q, qd, n) = state();
+    let mut f = box_filter(FilterSettings::default());
+    let o = f.filter(&n, &q, &qd, &Vector::<2>::new(f64::NAN, 0.0), 0.0);
+    assert_eq!(o.status, FilterStatus::Fallback);
+    assert!(o.tau.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn dormand_prince_agrees_with_rk4() {
+    let (plant, nominal) = (TwoLink::paper_true(), TwoLink::paper_nominal());
+    let o = scenarios::RunOptions {
+        duration: 1.0,
+        ..Default::default()
+    };
+    let a = scenarios::tracking(&plant, &nominal, scenarios::ControllerKind::Nftsm, &o).unwrap();
+    let o2 = scenarios::RunOptions {
+        integrator: Integrator::DormandPrince {
+            rtol: 1e-10,
+            atol: 1e-12,
+            max_step: 1e-4,
+        },
+        ..o
+    };
+    let b = scenarios::tracking(&plant, &nominal, scenarios::ControllerKind::Nftsm, &o2).unwrap();
+    let d =
+        a.q.iter()
+            .zip(&b.q)
+            .map(|(x, y)| (x - y).amax())
+            .fold(0.0, f64::max);
+    assert!(d < 1e-6, "RK4 vs Dormand–Prince differ by {d}");
+    // Coarser control period: DP takes several steps per tick.
+    let o3 = scenarios::RunOptions {
+        control_period: 1e-3,
+        integrator: Integrator::DormandPrince {
+            rtol: 1e-8,
+            atol: 1e-10,
+            max_step: 1e-3,
+        },
+        ..o
+    };
+    let o4 = scenarios::RunOptions {
+        control_period: 1e-3,
+        integrator: Integrator::Rk4 { dt: 1e-4 },
+        ..o
+    };
+    let c = scenarios::tracking(&plant, &nominal, scenarios::ControllerKind::Nftsm, &o3).unwrap();
+    let e = scenarios::tracking(&plant, &nominal, scenarios::ControllerKind::Nftsm, &o4).unwrap();
+    let d =
+        c.q.iter()
+            .zip(&e.q)
+            .map(|(x, y)| (x - y).amax())
+            .fold(0.0, f64::max);
+    assert!(d < 1e-5, "1 kHz hold: RK4 vs Dormand–Prince differ by {d}");
+}
+
+#[test]
+fn csv_log_has_header_and_rows() {
+    let (plant, nominal) = (TwoLink::paper_true(), TwoLink::paper_nominal());
+    let o = scenarios::RunOptions {
+        duration: 0.01,
+        ..Default::default()
+    };
+    let l = scenarios::joint_box(&plant, &nominal, scenarios::FilterMode::Paper, &o).unwrap();
+    let path = std::env::temp_dir().join(format!("elgen_runtime_log_{}.csv", std::process::id()));
+    l.write_csv(&path, 1).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let _ = std::fs::remove_file(&path);
+    let mut lines = text.lines();
+    let head = lines.next().unwrap();
+    assert!(head.starts_with("t,q1,q2,qd1,qd2,q_ref1"));
+    assert!(head.contains("h_joint_box") && head.ends_with("status,slack"));
+    assert_eq!(lines.count(), l.len());
+}
