@@ -12,8 +12,12 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod derive;
 pub mod description;
+pub mod emit;
 pub mod model;
 pub mod scalar;
 pub mod sym;
+
+pub use config::{load_model, Config, Error, Generated};

@@ -1,5 +1,25 @@
-//! Robot descriptions bundled with elgen, and the path to them.
+//! Robot models bundled with elgen, generated at build time from the URDFs and
+//! descriptions in this folder by elgen's `build.rs` API (see `build.rs`).
+//!
+//! | type | source | coordinates |
+//! | --- | --- | --- |
+//! | [`TwoLink`] | `two_link.urdf` + `two_link.elgen.toml` (armature, symbolic masses) | 2 |
+//! | [`Ur5`] | `ur5_robot.urdf` | 6 |
+//! | [`Panda`] | `panda.urdf`, finger mimic coupled | 8 |
+//! | [`Panda9`] | `panda.urdf`, finger mimic independent (as Pinocchio) | 9 |
+//! | [`Panda7`] | `panda.urdf`, fingers locked at 0.02 m | 7 |
+//!
+//! ```
+//! use elgen_robots::TwoLink;
+//! use elgen_runtime::{Dynamics, Vector};
+//!
+//! let arm = TwoLink::default(); // link1_mass = 0.5, link2_mass = 1.5
+//! let g = arm.gravity(&Vector::<2>::new(0.0, 0.0));
+//! // horizontal arm: G1 = (m1 + m2) g r1 + m2 g r2 = 2·9.81 + 1.5·9.81·0.8
+//! assert!((g[0] - (2.0 * 9.81 + 1.5 * 9.81 * 0.8)).abs() < 1e-12);
+//! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 /// Directory holding the bundled URDFs and descriptions.
 pub const ROBOTS_DIR: &str = env!("CARGO_MANIFEST_DIR");
@@ -8,3 +28,13 @@ pub const ROBOTS_DIR: &str = env!("CARGO_MANIFEST_DIR");
 pub fn path(file: &str) -> std::path::PathBuf {
     std::path::Path::new(ROBOTS_DIR).join(file)
 }
+
+mod generated {
+    include!(concat!(env!("OUT_DIR"), "/two_link.rs"));
+    include!(concat!(env!("OUT_DIR"), "/ur5.rs"));
+    include!(concat!(env!("OUT_DIR"), "/panda.rs"));
+    include!(concat!(env!("OUT_DIR"), "/panda9.rs"));
+    include!(concat!(env!("OUT_DIR"), "/panda7.rs"));
+}
+
+pub use generated::{Panda, Panda7, Panda9, TwoLink, Ur5};

@@ -27,6 +27,8 @@ pub struct SymbolicDynamics {
     pub gravity: Vec<Id>,
     /// `τ(q, q̇, q̈)` from RNEA.
     pub inverse_dynamics: Vec<Id>,
+    /// `C(q, q̇) q̇ + G(q)` from RNEA at `q̈ = 0`.
+    pub nonlinear_effects: Vec<Id>,
     /// Kinetic energy.
     pub kinetic_energy: Id,
     /// Potential energy.
@@ -48,6 +50,8 @@ pub enum Output {
     Gravity,
     /// `τ(q, q̇, q̈)`.
     InverseDynamics,
+    /// `C q̇ + G`.
+    NonlinearEffects,
     /// `M`, `C q̇` and `G` together (the controller's entry point).
     Terms,
     /// Kinetic energy.
@@ -58,12 +62,13 @@ pub enum Output {
 
 impl Output {
     /// All outputs, in a fixed order.
-    pub const ALL: [Output; 8] = [
+    pub const ALL: [Output; 9] = [
         Output::MassMatrix,
         Output::CoriolisMatrix,
         Output::CoriolisTimesQd,
         Output::Gravity,
         Output::InverseDynamics,
+        Output::NonlinearEffects,
         Output::Terms,
         Output::KineticEnergy,
         Output::PotentialEnergy,
@@ -77,6 +82,7 @@ impl Output {
             Output::CoriolisTimesQd => "Cqd",
             Output::Gravity => "G",
             Output::InverseDynamics => "tau",
+            Output::NonlinearEffects => "nle",
             Output::Terms => "terms",
             Output::KineticEnergy => "T",
             Output::PotentialEnergy => "V",
@@ -93,6 +99,7 @@ impl SymbolicDynamics {
             Output::CoriolisTimesQd => self.coriolis_times_qd.clone(),
             Output::Gravity => self.gravity.clone(),
             Output::InverseDynamics => self.inverse_dynamics.clone(),
+            Output::NonlinearEffects => self.nonlinear_effects.clone(),
             Output::Terms => {
                 let mut r = self.mass_matrix.clone();
                 r.extend(&self.coriolis_times_qd);
@@ -156,6 +163,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let cqd = rnea(model, &params, &q, Some(&qd), None, [0.0; 3]);
     let g = rnea(model, &params, &q, None, None, model.gravity);
     let tau = rnea(model, &params, &q, Some(&qd), Some(&qdd), model.gravity);
+    let nle = rnea(model, &params, &q, Some(&qd), None, model.gravity);
     let ke = kinetic_energy(model, &params, &q, &qd);
     let pe = potential_energy(model, &params, &q);
     let frames = frame_poses(model, &q);
@@ -166,6 +174,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let coriolis_times_qd = ids(&cqd);
     let gravity = ids(&g);
     let inverse_dynamics = ids(&tau);
+    let nonlinear_effects = ids(&nle);
     let kinetic_energy = ctx.id(&ke);
     let potential_energy = ctx.id(&pe);
     let frames = frames
@@ -180,7 +189,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
             )
         })
         .collect();
-    drop((q, qd, qdd, params, m, dm, c, cqd, g, tau, ke, pe));
+    drop((q, qd, qdd, params, m, dm, c, cqd, g, tau, nle, ke, pe));
     SymbolicDynamics {
         graph: ctx.into_graph(),
         dof: n,
@@ -189,6 +198,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
         coriolis_times_qd,
         gravity,
         inverse_dynamics,
+        nonlinear_effects,
         kinetic_energy,
         potential_energy,
         frames,

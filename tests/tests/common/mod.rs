@@ -39,7 +39,9 @@ pub fn bundled_robots() -> Vec<Robot> {
     let dir = elgen_robots::ROBOTS_DIR;
     let load = |file: &str, opts: ModelOptions| {
         let path = std::path::Path::new(dir).join(file);
-        elgen::model::urdf::load(&path, &opts).unwrap_or_else(|e| panic!("loading {file}: {e}"))
+        elgen::load_model(&path, &opts)
+            .unwrap_or_else(|e| panic!("loading {file}: {e}"))
+            .0
     };
     vec![
         Robot {

@@ -1,0 +1,262 @@
+//! The one generation path behind the CLI, `build.rs` and the derive macro: load a model
+//! (URDF with its sidecar, or a description), derive it symbolically, emit Rust.
+//!
+//! In a build script, the way prost-build works:
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() -> Result<(), elgen::Error> {
+//!     elgen::Config::new().model("robots/two_link.urdf").generate()?;
+//!     Ok(())
+//! }
+//! ```
+//! and in the crate: `include!(concat!(env!("OUT_DIR"), "/two_link.rs"));`, which
+//! defines `pub struct TwoLink` implementing `elgen_runtime::Dynamics<2>`.
+
+use std::path::{Path, PathBuf};
+
+use crate::derive::symbolic::{derive_all, Output, SymbolicDynamics};
+use crate::emit::{emit_dynamics, fnv1a, type_name_for, EmitOptions};
+use crate::model::error::ModelError;
+use crate::model::options::ModelOptions;
+use crate::model::Model;
+use crate::sym::OpCount;
+
+/// Error of a generation run.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The model could not be loaded.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// An output could not be written.
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// No output directory was set and `OUT_DIR` is not in the environment (not a build
+    /// script).
+    #[error(
+        "no output directory: call Config::out_dir or run from a build script (OUT_DIR unset)"
+    )]
+    NoOutDir,
+}
+
+/// Load a model from a URDF (picking up its `*.elgen.toml` sidecar) or from a description
+/// (`*.toml`), with `overrides` applied on top.
+pub fn load_model(
+    path: &Path,
+    overrides: &ModelOptions,
+) -> Result<(Model, crate::description::LoadInfo), ModelError> {
+    if path.extension().is_some_and(|e| e == "toml") {
+        crate::description::Description::load(path)?.load_model(overrides)
+    } else {
+        crate::description::load_with_sidecar(path, overrides)
+    }
+}
+
+/// One generated model.
+#[derive(Debug, Clone)]
+pub struct Generated {
+    /// The model as loaded.
+    pub model: Model,
+    /// What was read (URDF, description, effective options).
+    pub info: crate::description::LoadInfo,
+    /// Name of the generated struct.
+    pub type_name: String,
+    /// File name of the output (the type name in snake case: `two_link.rs`).
+    pub file_name: String,
+    /// The formatted Rust source.
+    pub code: String,
+    /// Operation counts per output.
+    pub op_counts: Vec<(Output, OpCount)>,
+    /// Input files read (for `cargo:rerun-if-changed`).
+    pub inputs: Vec<PathBuf>,
+}
+
+/// Builder for a generation run (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Config {
+    models: Vec<(PathBuf, Option<String>)>,
+    options: ModelOptions,
+    out_dir: Option<PathBuf>,
+    runtime_path: String,
+    cargo_metadata: bool,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config::new()
+    }
+}
+
+impl Config {
+    /// An empty configuration.
+    pub fn new() -> Self {
+        Config {
+            models: Vec::new(),
+            options: ModelOptions::default(),
+            out_dir: None,
+            runtime_path: String::from("::elgen_runtime"),
+            cargo_metadata: true,
+        }
+    }
+
+    /// Add a model: a URDF (with its sidecar, if any) or a description.
+    pub fn model(&mut self, path: impl AsRef<Path>) -> &mut Self {
+        self.models.push((path.as_ref().to_path_buf(), None));
+        self
+    }
+
+    /// Add a model whose generated struct is called `type_name`.
+    pub fn model_as(&mut self, path: impl AsRef<Path>, type_name: &str) -> &mut Self {
+        self.models
+            .push((path.as_ref().to_path_buf(), Some(type_name.to_string())));
+        self
+    }
+
+    /// Model options applied on top of each description (locked joints, mimic mode,
+    /// gravity, …).
+    pub fn options(&mut self, options: ModelOptions) -> &mut Self {
+        self.options = options;
+        self
+    }
+
+    /// Output directory (default: `OUT_DIR`).
+    pub fn out_dir(&mut self, dir: impl AsRef<Path>) -> &mut Self {
+        self.out_dir = Some(dir.as_ref().to_path_buf());
+        self
+    }
+
+    /// Path of the runtime crate in generated code (default `::elgen_runtime`).
+    pub fn runtime_path(&mut self, path: &str) -> &mut Self {
+        self.runtime_path = path.to_string();
+        self
+    }
+
+    /// Whether [`Config::generate`] prints `cargo:rerun-if-changed` lines (default true).
+    pub fn cargo_metadata(&mut self, on: bool) -> &mut Self {
+        self.cargo_metadata = on;
+        self
+    }
+
+    /// Generate every model without writing anything.
+    pub fn generate_sources(&self) -> Result<Vec<Generated>, Error> {
+        self.models
+            .iter()
+            .map(|(path, ty)| generate_one(path, ty.as_deref(), &self.options, &self.runtime_path))
+            .collect()
+    }
+
+    /// Generate every model into the output directory as `<type name in snake case>.rs`
+    /// (`TwoLink` → `two_link.rs`), rewriting a
+    /// file only when its content changed, and (in a build script) print
+    /// `cargo:rerun-if-changed` for every input.
+    pub fn generate(&self) -> Result<Vec<Generated>, Error> {
+        let out = match &self.out_dir {
+            Some(d) => d.clone(),
+            None => std::env::var_os("OUT_DIR")
+                .map(PathBuf::from)
+                .ok_or(Error::NoOutDir)?,
+        };
+        let generated = self.generate_sources()?;
+        std::fs::create_dir_all(&out).map_err(|e| Error::Write {
+            path: out.clone(),
+            source: e,
+        })?;
+        for g in &generated {
+            if self.cargo_metadata {
+                for input in &g.inputs {
+                    println!("cargo:rerun-if-changed={}", input.display());
+                }
+            }
+            write_if_changed(&out.join(&g.file_name), &g.code)?;
+        }
+        Ok(generated)
+    }
+}
+
+/// Write `content` to `path` unless the file already holds exactly it.
+pub fn write_if_changed(path: &Path, content: &str) -> Result<(), Error> {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == content) {
+        return Ok(());
+    }
+    std::fs::write(path, content).map_err(|e| Error::Write {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}
+
+/// The input named in a header: relative paths as given, absolute ones by file name.
+fn display_source(path: &Path) -> String {
+    let shown = if path.is_absolute() {
+        path.file_name().map(PathBuf::from).unwrap_or_default()
+    } else {
+        path.to_path_buf()
+    };
+    shown.to_string_lossy().replace('\\', "/")
+}
+
+/// Load, derive and emit one model.
+pub fn generate_one(
+    path: &Path,
+    type_name: Option<&str>,
+    overrides: &ModelOptions,
+    runtime_path: &str,
+) -> Result<Generated, Error> {
+    let (model, info) = load_model(path, overrides)?;
+    let mut inputs = vec![info.urdf.clone()];
+    inputs.extend(info.description.clone());
+    let mut bytes = Vec::new();
+    for f in &inputs {
+        let data = std::fs::read(f).map_err(|e| ModelError::Io {
+            file: f.clone(),
+            source: e,
+        })?;
+        bytes.extend_from_slice(&data);
+        bytes.push(0);
+    }
+    let sd = derive_all(&model);
+    let type_name = type_name
+        .map(str::to_string)
+        .unwrap_or_else(|| type_name_for(&model.name));
+    let opts = EmitOptions {
+        source: display_source(path),
+        source_hash: fnv1a(&bytes),
+        type_name: Some(type_name.clone()),
+        runtime_path: runtime_path.to_string(),
+    };
+    let code = emit_dynamics(&model, &sd, &opts);
+    let op_counts = op_counts(&sd);
+    Ok(Generated {
+        file_name: format!("{}.rs", snake_case(&type_name)),
+        type_name,
+        code,
+        op_counts,
+        inputs,
+        model,
+        info,
+    })
+}
+
+/// `TwoLink` → `two_link`, `Panda7` → `panda7`.
+pub fn snake_case(type_name: &str) -> String {
+    let mut out = String::new();
+    for (i, ch) in type_name.chars().enumerate() {
+        if ch.is_ascii_uppercase() {
+            if i > 0 {
+                out.push('_');
+            }
+            out.push(ch.to_ascii_lowercase());
+        } else {
+            out.push(ch);
+        }
+    }
+    out
+}
+
+fn op_counts(sd: &SymbolicDynamics) -> Vec<(Output, OpCount)> {
+    Output::ALL.iter().map(|&o| (o, sd.op_count(o))).collect()
+}

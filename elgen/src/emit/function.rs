@@ -1,0 +1,259 @@
+//! Straight-line code for a set of roots of the graph.
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Most `let`s in one block of generated code (see [`FnEmitter::chunked`]).
+const CHUNK: usize = 128;
+
+use crate::sym::{Graph, Id, Leaf, Node};
+
+/// Names of the inputs of generated functions.
+pub struct Inputs {
+    /// Field names of the runtime parameters, by parameter index.
+    pub params: Vec<String>,
+}
+
+/// A float literal (`f64::NAN` and friends for non-finite values, parenthesized when
+/// negative so it can stand anywhere an operand can).
+pub fn lit(c: f64) -> TokenStream {
+    if c.is_nan() {
+        quote!(f64::NAN)
+    } else if c.is_infinite() {
+        if c > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!(f64::NEG_INFINITY)
+        }
+    } else if c < 0.0 || (c == 0.0 && c.is_sign_negative()) {
+        let l = Literal::f64_suffixed(-c);
+        quote!((-#l))
+    } else {
+        let l = Literal::f64_suffixed(c);
+        quote!(#l)
+    }
+}
+
+/// Emits the `let` statements computing some roots.
+pub struct FnEmitter<'a> {
+    graph: &'a Graph,
+    inputs: &'a Inputs,
+}
+
+impl<'a> FnEmitter<'a> {
+    /// An emitter over `graph`.
+    pub fn new(graph: &'a Graph, inputs: &'a Inputs) -> Self {
+        FnEmitter { graph, inputs }
+    }
+
+    /// The statements computing `roots` and, for each root, the expression holding its
+    /// value (an identifier or a literal). `args` are the function's vector arguments
+    /// (`q`, `qd`, `qdd`); those the roots do not use are consumed with `let _ = …;` so
+    /// the function compiles without warnings.
+    pub fn emit(&self, roots: &[Id], args: &[&str]) -> (TokenStream, Vec<TokenStream>) {
+        let live = self.graph.live(roots);
+        let live_leaves: BTreeSet<Leaf> = live
+            .iter()
+            .filter_map(|&id| self.graph.as_leaf(id))
+            .collect();
+        let mut used_args: BTreeSet<&str> = BTreeSet::new();
+        let mut stmts = TokenStream::new();
+        let mut interior: Vec<(Id, TokenStream)> = Vec::new();
+        for &id in &live {
+            match *self.graph.node(id) {
+                Node::Const(_) => {}
+                Node::Leaf(l) => {
+                    let name = leaf_ident(l);
+                    match l {
+                        Leaf::Q(i) => {
+                            used_args.insert("q");
+                            let i = i as usize;
+                            stmts.extend(quote!(let #name = q[#i];));
+                        }
+                        Leaf::Qd(i) => {
+                            used_args.insert("qd");
+                            let i = i as usize;
+                            stmts.extend(quote!(let #name = qd[#i];));
+                        }
+                        Leaf::Qdd(i) => {
+                            used_args.insert("qdd");
+                            let i = i as usize;
+                            stmts.extend(quote!(let #name = qdd[#i];));
+                        }
+                        Leaf::Param(i) => {
+                            let field = format_ident!("{}", self.inputs.params[i as usize]);
+                            stmts.extend(quote!(let #name = self.#field;));
+                        }
+                        Leaf::SinQ(i) => {
+                            used_args.insert("q");
+                            let both = live_leaves.contains(&Leaf::CosQ(i));
+                            let s = leaf_ident(Leaf::SinQ(i));
+                            let iu = i as usize;
+                            if both {
+                                let c = leaf_ident(Leaf::CosQ(i));
+                                stmts.extend(quote!(let (#s, #c) = q[#iu].sin_cos();));
+                            } else {
+                                stmts.extend(quote!(let #s = q[#iu].sin();));
+                            }
+                        }
+                        Leaf::CosQ(i) => {
+                            used_args.insert("q");
+                            let both = live_leaves.contains(&Leaf::SinQ(i));
+                            if !both {
+                                let c = leaf_ident(Leaf::CosQ(i));
+                                let iu = i as usize;
+                                stmts.extend(quote!(let #c = q[#iu].cos();));
+                            }
+                        }
+                    }
+                }
+                node => interior.push((id, self.expr(node))),
+            }
+        }
+        stmts.extend(self.chunked(&interior, roots));
+        for a in args {
+            if !used_args.contains(a) {
+                let a = format_ident!("{}", a);
+                stmts.extend(quote!(let _ = #a;));
+            }
+        }
+        let vals = roots.iter().map(|&r| self.operand(r)).collect();
+        (stmts, vals)
+    }
+
+    /// The `let`s of the interior nodes, grouped into blocks of at most [`CHUNK`] that
+    /// hand on only the values later code uses:
+    /// `let (x7, x9) = { let x5 = …; let x7 = …; let x9 = …; (x7, x9) };`.
+    /// A flat run of thousands of `let`s nests as many lexical scopes, and LLVM's DWARF
+    /// writer recurses once per scope: the Panda's Coriolis matrix (≈ 3 900 `let`s)
+    /// overflowed rustc's stack in optimized builds with debug info. Blocks bound the
+    /// nesting depth by about `n / CHUNK + CHUNK`.
+    fn chunked(&self, interior: &[(Id, TokenStream)], roots: &[Id]) -> TokenStream {
+        if interior.len() <= CHUNK {
+            let mut out = TokenStream::new();
+            for (id, e) in interior {
+                let x = node_ident(*id);
+                out.extend(quote!(let #x = #e;));
+            }
+            return out;
+        }
+        // last chunk that reads each node (usize::MAX for roots: read after all chunks)
+        let chunk_of: BTreeMap<Id, usize> = interior
+            .iter()
+            .enumerate()
+            .map(|(k, (id, _))| (*id, k / CHUNK))
+            .collect();
+        let mut last_use: BTreeMap<Id, usize> = BTreeMap::new();
+        for (k, (id, _)) in interior.iter().enumerate() {
+            for child in self.graph.node(*id).children() {
+                if chunk_of.contains_key(&child) {
+                    let e = last_use.entry(child).or_insert(0);
+                    *e = (*e).max(k / CHUNK);
+                }
+            }
+        }
+        for r in roots {
+            if chunk_of.contains_key(r) {
+                last_use.insert(*r, usize::MAX);
+            }
+        }
+        let mut out = TokenStream::new();
+        for (c, chunk) in interior.chunks(CHUNK).enumerate() {
+            let mut body = TokenStream::new();
+            let mut exported = Vec::new();
+            for (id, e) in chunk {
+                let x = node_ident(*id);
+                body.extend(quote!(let #x = #e;));
+                if last_use.get(id).is_some_and(|&u| u > c) {
+                    exported.push(x);
+                }
+            }
+            match exported.len() {
+                0 => {}
+                1 => {
+                    let x = &exported[0];
+                    out.extend(quote!(let #x = { #body #x };));
+                }
+                _ => out.extend(quote!(let (#(#exported),*) = { #body (#(#exported),*) };)),
+            }
+        }
+        out
+    }
+
+    fn operand(&self, id: Id) -> TokenStream {
+        match *self.graph.node(id) {
+            Node::Const(c) => lit(c),
+            Node::Leaf(l) => {
+                let x = leaf_ident(l);
+                quote!(#x)
+            }
+            _ => {
+                let x = node_ident(id);
+                quote!(#x)
+            }
+        }
+    }
+
+    fn expr(&self, node: Node) -> TokenStream {
+        let o = |id: Id| self.operand(id);
+        match node {
+            Node::Add(a, b) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a + #b)
+            }
+            Node::Sub(a, b) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a - #b)
+            }
+            Node::Mul(a, b) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a * #b)
+            }
+            Node::Div(a, b) => {
+                let (a, b) = (o(a), o(b));
+                quote!(#a / #b)
+            }
+            Node::Neg(a) => {
+                let a = o(a);
+                quote!(-#a)
+            }
+            Node::Sin(a) => self.method(a, quote!(sin())),
+            Node::Cos(a) => self.method(a, quote!(cos())),
+            Node::Tan(a) => self.method(a, quote!(tan())),
+            Node::Exp(a) => self.method(a, quote!(exp())),
+            Node::Ln(a) => self.method(a, quote!(ln())),
+            Node::Sqrt(a) => self.method(a, quote!(sqrt())),
+            Node::Powi(a, n) => self.method(a, quote!(powi(#n))),
+            Node::Const(_) | Node::Leaf(_) => unreachable!("leaves and constants are operands"),
+        }
+    }
+
+    fn method(&self, a: Id, call: TokenStream) -> TokenStream {
+        match *self.graph.node(a) {
+            Node::Const(c) => {
+                let l = lit(c);
+                quote!((#l as f64).#call)
+            }
+            _ => {
+                let a = self.operand(a);
+                quote!(#a.#call)
+            }
+        }
+    }
+}
+
+fn leaf_ident(l: Leaf) -> proc_macro2::Ident {
+    match l {
+        Leaf::Q(i) => format_ident!("q{}", i),
+        Leaf::Qd(i) => format_ident!("qd{}", i),
+        Leaf::Qdd(i) => format_ident!("qdd{}", i),
+        Leaf::Param(i) => format_ident!("p{}", i),
+        Leaf::SinQ(i) => format_ident!("s{}", i),
+        Leaf::CosQ(i) => format_ident!("c{}", i),
+    }
+}
+
+fn node_ident(id: Id) -> proc_macro2::Ident {
+    format_ident!("x{}", id.index())
+}

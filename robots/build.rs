@@ -1,0 +1,24 @@
+//! Generates every bundled model at build time with elgen's build.rs API.
+
+use elgen::model::options::{MimicMode, ModelOptions};
+use elgen::Config;
+
+fn main() -> Result<(), elgen::Error> {
+    // the URDFs, with their sidecars where present (two_link: armature, symbolic masses)
+    Config::new()
+        .model_as("two_link.urdf", "TwoLink")
+        .model_as("ur5_robot.urdf", "Ur5")
+        .model_as("panda.urdf", "Panda")
+        .generate()?;
+    // the Panda as Pinocchio sees it: the finger mimic as an independent joint
+    Config::new()
+        .model_as("panda.urdf", "Panda9")
+        .options(ModelOptions::default().with_mimic(MimicMode::Independent))
+        .generate()?;
+    // the 7-joint arm: fingers locked half open (the second follows the first)
+    Config::new()
+        .model_as("panda.urdf", "Panda7")
+        .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
+        .generate()?;
+    Ok(())
+}
