@@ -108,6 +108,11 @@ impl Graph {
                 return self.sub(b, t);
             }
         }
+        if let (Some(u), Some(v)) = (xa, xb) {
+            if let Some(r) = self.factor(ka, u, kb, v, false) {
+                return r;
+            }
+        }
         let (a, b) = Self::ordered(a, b);
         self.intern(Node::Add(a, b))
     }
@@ -143,7 +148,43 @@ impl Graph {
                 return self.neg(s);
             }
         }
+        if let (Some(u), Some(v)) = (xa, xb) {
+            if let Some(r) = self.factor(ka, u, kb, v, true) {
+                return r;
+            }
+        }
         self.intern(Node::Sub(a, b))
+    }
+
+    /// Common-factor extraction for `ka·u ± kb·v`: `k·u ± k·v → k·(u ± v)` and
+    /// `ka·(f·x) ± kb·(f·y) → f·(ka·x ± kb·y)`.
+    fn factor(&mut self, ka: f64, u: Id, kb: f64, v: Id, minus: bool) -> Option<Id> {
+        let comb = |g: &mut Graph, x: Id, y: Id| if minus { g.sub(x, y) } else { g.add(x, y) };
+        if ka == kb && ka != 1.0 && ka.is_finite() {
+            let s = comb(self, u, v);
+            return Some(self.scale(ka, Some(s)));
+        }
+        let (Node::Mul(p1, p2), Node::Mul(r1, r2)) = (*self.node(u), *self.node(v)) else {
+            return None;
+        };
+        let (f, x, y) = if p1 == r1 {
+            (p1, p2, r2)
+        } else if p1 == r2 {
+            (p1, p2, r1)
+        } else if p2 == r1 {
+            (p2, p1, r2)
+        } else if p2 == r2 {
+            (p2, p1, r1)
+        } else {
+            return None;
+        };
+        if self.as_const(f).is_some() {
+            return None;
+        }
+        let x = self.scale(ka, Some(x));
+        let y = self.scale(kb, Some(y));
+        let s = comb(self, x, y);
+        Some(self.mul(f, s))
     }
 
     /// `a · b`.

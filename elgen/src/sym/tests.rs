@@ -368,3 +368,35 @@ fn sym_two_graphs_panics() {
     let (a, b) = (SymContext::new(), SymContext::new());
     let _ = a.q(0) + b.q(0);
 }
+
+#[test]
+fn common_factors() {
+    let (mut g, x, y, z) = g3();
+    // x·y + x·z → x·(y + z)
+    let xy = g.mul(x, y);
+    let xz = g.mul(x, z);
+    let s = g.add(xy, xz);
+    let yz = g.add(y, z);
+    let f = g.mul(x, yz);
+    assert_eq!(s, f);
+    assert_eq!(g.op_count(&[s]).total(), 2);
+    // 3y − 3z → 3·(y − z)
+    let c3 = g.constant(3.0);
+    let y3 = g.mul(c3, y);
+    let z3 = g.mul(c3, z);
+    let d = g.sub(y3, z3);
+    let ymz = g.sub(y, z);
+    assert_eq!(*g.node(d), Node::Mul(c3, ymz));
+    // 2·(x·y) − 5·(y·z) → y·(2x − 5z)
+    let c2 = g.constant(2.0);
+    let c5 = g.constant(5.0);
+    let a = g.mul(c2, xy);
+    let yz_ = g.mul(y, z);
+    let b = g.mul(c5, yz_);
+    let r = g.sub(a, b);
+    let x2 = g.mul(c2, x);
+    let z5 = g.mul(c5, z);
+    let inner = g.sub(x2, z5);
+    let expect = g.mul(y, inner);
+    assert_eq!(r, expect);
+}
