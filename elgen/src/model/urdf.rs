@@ -864,117 +864,9 @@ impl<'a> Reader<'a> {
             return Err(cycle_error(l));
         }
 
-        // Validate all inertials given in the file (also those of links fixed to the base).
-        for (rl, ul) in self.raw_links.iter().zip(&self.robot.links) {
-            let Some(line) = rl.inertial else { continue };
-            let m = ul.inertial.mass.value;
-            if !(m.is_finite() && m >= 0.0) {
-                return Err(ModelError::BadMass {
-                    file,
-                    line,
-                    link: rl.name.clone(),
-                    mass: m,
-                });
-            }
-            let i = &ul.inertial.inertia;
-            let t = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
-            if let Err(reason) = check_inertia(t) {
-                return Err(ModelError::BadInertia {
-                    file,
-                    line,
-                    link: rl.name.clone(),
-                    inertia: t,
-                    reason,
-                });
-            }
-        }
+        self.validate_inertials()?;
 
-        // Options naming joints.
-        let moving_body_of_joint: HashMap<usize, usize> = body_joint
-            .iter()
-            .enumerate()
-            .map(|(b, &j)| (j, b))
-            .collect();
-        for (name, &v) in self.opts.armature() {
-            let Some(&j) = joint_index.get(name.as_str()) else {
-                return Err(ModelError::UnknownJoint {
-                    file,
-                    line: Line(None),
-                    context: "armature option".into(),
-                    joint: name.clone(),
-                });
-            };
-            if kinds[j].is_none() {
-                return Err(self.bad_option(
-                    format!("armature.{name}"),
-                    "the joint is fixed; armature needs a moving joint".into(),
-                ));
-            }
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(self.bad_option(
-                    format!("armature.{name}"),
-                    format!("{v} must be finite and >= 0"),
-                ));
-            }
-        }
-        for (name, &v) in self.opts.locked() {
-            let Some(&j) = joint_index.get(name.as_str()) else {
-                return Err(ModelError::UnknownJoint {
-                    file,
-                    line: Line(None),
-                    context: "locked option".into(),
-                    joint: name.clone(),
-                });
-            };
-            if kinds[j].is_none() {
-                return Err(self.bad_option(
-                    format!("locked.{name}"),
-                    "the joint is fixed already".into(),
-                ));
-            }
-            if !v.is_finite() {
-                return Err(
-                    self.bad_option(format!("locked.{name}"), format!("{v} must be finite"))
-                );
-            }
-        }
-        // Mimic tags of moving joints.
-        let mut mimic: Vec<Option<(usize, f64, f64)>> = vec![None; nj];
-        for (ji, rj) in self.raw_joints.iter().enumerate() {
-            let Some((target, k, c)) = &rj.mimic else {
-                continue;
-            };
-            if kinds[ji].is_none() {
-                continue; // <mimic> on a fixed joint: ignored
-            }
-            let Some(&t) = joint_index.get(target.as_str()) else {
-                return Err(ModelError::UnknownJoint {
-                    file,
-                    line: rj.line,
-                    context: format!("joint \"{}\" <mimic>", rj.name),
-                    joint: target.clone(),
-                });
-            };
-            if kinds[t].is_none() {
-                return Err(ModelError::BadMimic {
-                    file,
-                    line: rj.line,
-                    joint: rj.name.clone(),
-                    target: target.clone(),
-                    reason: "the mimicked joint is fixed".into(),
-                });
-            }
-            if t == ji {
-                return Err(ModelError::BadMimic {
-                    file,
-                    line: rj.line,
-                    joint: rj.name.clone(),
-                    target: target.clone(),
-                    reason: "a joint cannot mimic itself".into(),
-                });
-            }
-            mimic[ji] = Some((t, *k, *c));
-        }
+        let mimic = self.joint_options(&joint_index, &kinds)?;
 
         // Drives and coordinates.
         let coupled = self.opts.mimic() == MimicMode::Coupled;
@@ -1067,7 +959,244 @@ impl<'a> Reader<'a> {
             }
         }
 
-        // Symbolic selection.
+        let wanted = self.select(
+            &bodies,
+            &body_joint,
+            &frame_order,
+            &inertial_of,
+            &link_index,
+            &joint_index,
+        )?;
+
+        // Parameters, in deterministic order.
+        let mut parameters: Vec<Parameter> = Vec::new();
+        let mut used: BTreeSet<String> = BTreeSet::new();
+        let mut add_param = |base: String, default: f64, doc: String| -> usize {
+            let base = sanitize(&base);
+            let mut name = base.clone();
+            let mut n = 2;
+            while used.contains(&name) {
+                name = format!("{base}_{n}");
+                n += 1;
+            }
+            used.insert(name.clone());
+            parameters.push(Parameter { name, default, doc });
+            parameters.len() - 1
+        };
+        for &l in &frame_order {
+            let Some((b, ii)) = inertial_of[l] else {
+                continue;
+            };
+            let lname = self.raw_links[l].name.clone();
+            let Some(inertial) = bodies.get_mut(b).and_then(|bd| bd.inertials.get_mut(ii)) else {
+                continue;
+            };
+            if wanted.contains(&(l, Quantity::Mass)) {
+                let d = inertial.mass.default_value(&[]);
+                let p = add_param(format!("{lname}_mass"), d, format!("mass of {lname} [kg]"));
+                inertial.mass = Value::Param(p);
+            }
+            if wanted.contains(&(l, Quantity::Inertia)) {
+                for (k, comp) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
+                    .iter()
+                    .enumerate()
+                {
+                    let d = match inertial.inertia[k] {
+                        Value::Const(c) => c,
+                        Value::Param(_) => 0.0,
+                    };
+                    let p = add_param(
+                        format!("{lname}_{comp}"),
+                        d,
+                        format!("inertia {comp} of {lname} about its centre of mass [kg m^2]"),
+                    );
+                    inertial.inertia[k] = Value::Param(p);
+                }
+            }
+        }
+        for (b, &j) in body_joint.iter().enumerate() {
+            let jname = &self.raw_joints[j].name;
+            let a = self.opts.armature().get(jname).copied().unwrap_or(0.0);
+            bodies[b].armature = if wanted.contains(&(j, Quantity::Armature)) {
+                let unit = match bodies[b].kind {
+                    JointKind::Revolute => "kg m^2",
+                    JointKind::Prismatic => "kg",
+                };
+                Value::Param(add_param(
+                    format!("{jname}_armature"),
+                    a,
+                    format!("armature (reflected rotor inertia) of {jname} [{unit}]"),
+                ))
+            } else {
+                Value::Const(a)
+            };
+        }
+        // Drop all-zero constant inertials.
+        for body in bodies.iter_mut() {
+            body.inertials.retain(|i| {
+                !(i.mass == Value::Const(0.0) && i.inertia.iter().all(|v| *v == Value::Const(0.0)))
+            });
+        }
+
+        check_singular(
+            self.file,
+            &self.raw_joints,
+            &bodies,
+            &body_joint,
+            &coordinates,
+            &parameters,
+        )?;
+
+        Ok(Model {
+            name: self.name,
+            bodies,
+            frames,
+            coordinates,
+            parameters,
+            gravity: g,
+        })
+    }
+
+    /// Validates every `<inertial>` in the file (also those of links fixed to the base).
+    fn validate_inertials(&self) -> Result<(), ModelError> {
+        let file = self.file();
+        for (rl, ul) in self.raw_links.iter().zip(&self.robot.links) {
+            let Some(line) = rl.inertial else { continue };
+            let m = ul.inertial.mass.value;
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(ModelError::BadMass {
+                    file,
+                    line,
+                    link: rl.name.clone(),
+                    mass: m,
+                });
+            }
+            let i = &ul.inertial.inertia;
+            let t = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+            if let Err(reason) = check_inertia(t) {
+                return Err(ModelError::BadInertia {
+                    file,
+                    line,
+                    link: rl.name.clone(),
+                    inertia: t,
+                    reason,
+                });
+            }
+        }
+
+        Ok(())
+    }
+
+    /// Validates the armature and locked options and the `<mimic>` tags; returns the
+    /// mimic of each joint as `(leader, multiplier, offset)`.
+    #[allow(clippy::type_complexity)]
+    fn joint_options(
+        &self,
+        joint_index: &HashMap<&str, usize>,
+        kinds: &[Option<JointKind>],
+    ) -> Result<Vec<Option<(usize, f64, f64)>>, ModelError> {
+        let file = self.file();
+        let nj = self.raw_joints.len();
+        for (name, &v) in self.opts.armature() {
+            let Some(&j) = joint_index.get(name.as_str()) else {
+                return Err(ModelError::UnknownJoint {
+                    file,
+                    line: Line(None),
+                    context: "armature option".into(),
+                    joint: name.clone(),
+                });
+            };
+            if kinds[j].is_none() {
+                return Err(self.bad_option(
+                    format!("armature.{name}"),
+                    "the joint is fixed; armature needs a moving joint".into(),
+                ));
+            }
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(self.bad_option(
+                    format!("armature.{name}"),
+                    format!("{v} must be finite and >= 0"),
+                ));
+            }
+        }
+        for (name, &v) in self.opts.locked() {
+            let Some(&j) = joint_index.get(name.as_str()) else {
+                return Err(ModelError::UnknownJoint {
+                    file,
+                    line: Line(None),
+                    context: "locked option".into(),
+                    joint: name.clone(),
+                });
+            };
+            if kinds[j].is_none() {
+                return Err(self.bad_option(
+                    format!("locked.{name}"),
+                    "the joint is fixed already".into(),
+                ));
+            }
+            if !v.is_finite() {
+                return Err(
+                    self.bad_option(format!("locked.{name}"), format!("{v} must be finite"))
+                );
+            }
+        }
+        // Mimic tags of moving joints.
+        let mut mimic: Vec<Option<(usize, f64, f64)>> = vec![None; nj];
+        for (ji, rj) in self.raw_joints.iter().enumerate() {
+            let Some((target, k, c)) = &rj.mimic else {
+                continue;
+            };
+            if kinds[ji].is_none() {
+                continue; // <mimic> on a fixed joint: ignored
+            }
+            let Some(&t) = joint_index.get(target.as_str()) else {
+                return Err(ModelError::UnknownJoint {
+                    file,
+                    line: rj.line,
+                    context: format!("joint \"{}\" <mimic>", rj.name),
+                    joint: target.clone(),
+                });
+            };
+            if kinds[t].is_none() {
+                return Err(ModelError::BadMimic {
+                    file,
+                    line: rj.line,
+                    joint: rj.name.clone(),
+                    target: target.clone(),
+                    reason: "the mimicked joint is fixed".into(),
+                });
+            }
+            if t == ji {
+                return Err(ModelError::BadMimic {
+                    file,
+                    line: rj.line,
+                    joint: rj.name.clone(),
+                    target: target.clone(),
+                    reason: "a joint cannot mimic itself".into(),
+                });
+            }
+            mimic[ji] = Some((t, *k, *c));
+        }
+        Ok(mimic)
+    }
+
+    /// Resolves the symbolic-parameter selectors into `(link or joint index, quantity)`.
+    #[allow(clippy::too_many_arguments)]
+    fn select(
+        &self,
+        bodies: &[Body],
+        body_joint: &[usize],
+        frame_order: &[usize],
+        inertial_of: &[Option<(usize, usize)>],
+        link_index: &HashMap<&str, usize>,
+        joint_index: &HashMap<&str, usize>,
+    ) -> Result<BTreeSet<(usize, Quantity)>, ModelError> {
+        let file = self.file();
+        let moving_body_of_joint: HashMap<usize, usize> = body_joint
+            .iter()
+            .enumerate()
+            .map(|(b, &j)| (j, b))
+            .collect();
         let mut wanted: BTreeSet<(usize, Quantity)> = BTreeSet::new(); // (link or joint, what)
         let moving_links: Vec<usize> = frame_order
             .iter()
@@ -1143,7 +1272,7 @@ impl<'a> Reader<'a> {
                         }
                     }
                     (Quantity::Armature, "*") => {
-                        for &j in &body_joint {
+                        for &j in body_joint {
                             if free_joint(j)
                                 && self.opts.armature().contains_key(&self.raw_joints[j].name)
                             {
@@ -1174,165 +1303,100 @@ impl<'a> Reader<'a> {
             }
         }
 
-        // Parameters, in deterministic order.
-        let mut parameters: Vec<Parameter> = Vec::new();
-        let mut used: BTreeSet<String> = BTreeSet::new();
-        let mut add_param = |base: String, default: f64, doc: String| -> usize {
-            let base = sanitize(&base);
-            let mut name = base.clone();
-            let mut n = 2;
-            while used.contains(&name) {
-                name = format!("{base}_{n}");
-                n += 1;
-            }
-            used.insert(name.clone());
-            parameters.push(Parameter { name, default, doc });
-            parameters.len() - 1
-        };
-        for &l in &frame_order {
-            let Some((b, ii)) = inertial_of[l] else {
-                continue;
-            };
-            let lname = self.raw_links[l].name.clone();
-            let Some(inertial) = bodies.get_mut(b).and_then(|bd| bd.inertials.get_mut(ii)) else {
-                continue;
-            };
-            if wanted.contains(&(l, Quantity::Mass)) {
-                let d = inertial.mass.default_value(&[]);
-                let p = add_param(format!("{lname}_mass"), d, format!("mass of {lname} [kg]"));
-                inertial.mass = Value::Param(p);
-            }
-            if wanted.contains(&(l, Quantity::Inertia)) {
-                for (k, comp) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]
-                    .iter()
-                    .enumerate()
-                {
-                    let d = match inertial.inertia[k] {
-                        Value::Const(c) => c,
-                        Value::Param(_) => 0.0,
-                    };
-                    let p = add_param(
-                        format!("{lname}_{comp}"),
-                        d,
-                        format!("inertia {comp} of {lname} about its centre of mass [kg m^2]"),
-                    );
-                    inertial.inertia[k] = Value::Param(p);
-                }
-            }
-        }
-        for (b, &j) in body_joint.iter().enumerate() {
-            let jname = &self.raw_joints[j].name;
-            let a = self.opts.armature().get(jname).copied().unwrap_or(0.0);
-            bodies[b].armature = if wanted.contains(&(j, Quantity::Armature)) {
-                let unit = match bodies[b].kind {
-                    JointKind::Revolute => "kg m^2",
-                    JointKind::Prismatic => "kg",
-                };
-                Value::Param(add_param(
-                    format!("{jname}_armature"),
-                    a,
-                    format!("armature (reflected rotor inertia) of {jname} [{unit}]"),
-                ))
-            } else {
-                Value::Const(a)
-            };
-        }
-        // Drop all-zero constant inertials.
-        for body in bodies.iter_mut() {
-            body.inertials.retain(|i| {
-                !(i.mass == Value::Const(0.0) && i.inertia.iter().all(|v| *v == Value::Const(0.0)))
-            });
-        }
-
-        // Singular mass matrix: structural check per coordinate.
-        let nb = bodies.len();
-        let mut has_mass = vec![false; nb];
-        let mut has_rot = vec![false; nb];
-        for (b, body) in bodies.iter().enumerate() {
-            for i in &body.inertials {
-                has_mass[b] |= i.mass.default_value(&parameters) > 0.0;
-                let t = i.inertia.map(|v| v.default_value(&parameters));
-                has_rot[b] |= t[0] > 0.0 || t[3] > 0.0 || t[5] > 0.0;
-            }
-        }
-        // A leaf body whose masses are all point masses on its revolute axis gives M_ii = 0.
-        let mut on_axis = vec![true; nb];
-        for (b, body) in bodies.iter().enumerate() {
-            let a = body.axis;
-            for i in &body.inertials {
-                if i.mass.default_value(&parameters) > 0.0 {
-                    let t = i.pose.translation;
-                    let c = [
-                        t[1] * a[2] - t[2] * a[1],
-                        t[2] * a[0] - t[0] * a[2],
-                        t[0] * a[1] - t[1] * a[0],
-                    ];
-                    let n = t.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    if c.iter().map(|x| x * x).sum::<f64>().sqrt() > 1e-12 * (1.0 + n) {
-                        on_axis[b] = false;
-                    }
-                }
-            }
-        }
-        for b in (0..nb).rev() {
-            if let Some(p) = bodies[b].parent {
-                if p < b {
-                    has_mass[p] |= has_mass[b];
-                    has_rot[p] |= has_rot[b];
-                    on_axis[p] = false; // not a leaf
-                }
-            }
-        }
-        for (ci, coord) in coordinates.iter().enumerate() {
-            let ok = bodies.iter().enumerate().any(|(b, body)| {
-                let k = match body.drive {
-                    Drive::Coordinate(i) if i == ci => 1.0,
-                    Drive::Mimic {
-                        coordinate,
-                        multiplier,
-                        ..
-                    } if coordinate == ci => multiplier,
-                    _ => 0.0,
-                };
-                if k == 0.0 {
-                    return false;
-                }
-                let arm = body.armature.default_value(&parameters) > 0.0;
-                match body.kind {
-                    JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
-                    JointKind::Prismatic => arm || has_mass[b],
-                }
-            });
-            if !ok {
-                let b = coord.body;
-                let reason = match bodies.get(b).map(|x| x.kind) {
-                    Some(JointKind::Prismatic) => {
-                        "the bodies it moves have no mass and it has no armature"
-                    }
-                    _ => {
-                        "the bodies it moves have no rotational inertia, no mass off its axis, \
-                         and it has no armature"
-                    }
-                };
-                let j = body_joint.get(b).copied().unwrap_or(0);
-                return Err(ModelError::SingularMass {
-                    file,
-                    line: self.raw_joints.get(j).map(|r| r.line).unwrap_or_default(),
-                    joint: coord.name.clone(),
-                    reason: reason.into(),
-                });
-            }
-        }
-
-        Ok(Model {
-            name: self.name,
-            bodies,
-            frames,
-            coordinates,
-            parameters,
-            gravity: g,
-        })
+        Ok(wanted)
     }
+}
+
+/// Structural check that no coordinate has a zero diagonal entry of `M`.
+fn check_singular(
+    file: &str,
+    raw_joints: &[RawJoint],
+    bodies: &[Body],
+    body_joint: &[usize],
+    coordinates: &[Coordinate],
+    parameters: &[Parameter],
+) -> Result<(), ModelError> {
+    let file = file.to_string();
+    let nb = bodies.len();
+    let mut has_mass = vec![false; nb];
+    let mut has_rot = vec![false; nb];
+    for (b, body) in bodies.iter().enumerate() {
+        for i in &body.inertials {
+            has_mass[b] |= i.mass.default_value(&parameters) > 0.0;
+            let t = i.inertia.map(|v| v.default_value(&parameters));
+            has_rot[b] |= t[0] > 0.0 || t[3] > 0.0 || t[5] > 0.0;
+        }
+    }
+    // A leaf body whose masses are all point masses on its revolute axis gives M_ii = 0.
+    let mut on_axis = vec![true; nb];
+    for (b, body) in bodies.iter().enumerate() {
+        let a = body.axis;
+        for i in &body.inertials {
+            if i.mass.default_value(&parameters) > 0.0 {
+                let t = i.pose.translation;
+                let c = [
+                    t[1] * a[2] - t[2] * a[1],
+                    t[2] * a[0] - t[0] * a[2],
+                    t[0] * a[1] - t[1] * a[0],
+                ];
+                let n = t.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if c.iter().map(|x| x * x).sum::<f64>().sqrt() > 1e-12 * (1.0 + n) {
+                    on_axis[b] = false;
+                }
+            }
+        }
+    }
+    for b in (0..nb).rev() {
+        if let Some(p) = bodies[b].parent {
+            if p < b {
+                has_mass[p] |= has_mass[b];
+                has_rot[p] |= has_rot[b];
+                on_axis[p] = false; // not a leaf
+            }
+        }
+    }
+    for (ci, coord) in coordinates.iter().enumerate() {
+        let ok = bodies.iter().enumerate().any(|(b, body)| {
+            let k = match body.drive {
+                Drive::Coordinate(i) if i == ci => 1.0,
+                Drive::Mimic {
+                    coordinate,
+                    multiplier,
+                    ..
+                } if coordinate == ci => multiplier,
+                _ => 0.0,
+            };
+            if k == 0.0 {
+                return false;
+            }
+            let arm = body.armature.default_value(&parameters) > 0.0;
+            match body.kind {
+                JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
+                JointKind::Prismatic => arm || has_mass[b],
+            }
+        });
+        if !ok {
+            let b = coord.body;
+            let reason = match bodies.get(b).map(|x| x.kind) {
+                Some(JointKind::Prismatic) => {
+                    "the bodies it moves have no mass and it has no armature"
+                }
+                _ => {
+                    "the bodies it moves have no rotational inertia, no mass off its axis, \
+                     and it has no armature"
+                }
+            };
+            let j = body_joint.get(b).copied().unwrap_or(0);
+            return Err(ModelError::SingularMass {
+                file,
+                line: raw_joints.get(j).map(|r| r.line).unwrap_or_default(),
+                joint: coord.name.clone(),
+                reason: reason.into(),
+            });
+        }
+    }
+
+    Ok(())
 }
 
 #[cfg(test)]
