@@ -196,6 +196,23 @@ pub fn sig_scalar(x: f64, gamma: f64) -> f64 {
     }
 }
 
+/// `(|x|^γ sign x, |x|^(2−γ) sign x)` for `0 < γ < 2` with one `powf` where that is exact
+/// enough (`|x|^(2−γ) = x² / |x|^γ` for `|x| > 1e-100`), both exactly `0` at `x = 0`.
+#[inline]
+pub fn sig_pair(x: f64, gamma: f64) -> (f64, f64) {
+    let a = x.abs();
+    if a == 0.0 {
+        return (0.0, 0.0);
+    }
+    let p = a.powf(gamma);
+    let q = if a > 1e-100 && a < 1e100 {
+        a * a / p
+    } else {
+        a.powf(2.0 - gamma)
+    };
+    (p.copysign(x), q.copysign(x))
+}
+
 /// Elementwise saturation `sat(x) = clamp(x, −1, 1)`.
 #[inline]
 pub fn sat(x: f64) -> f64 {

@@ -18,8 +18,8 @@
 //! `M1`, `M2` are diagonal gains here (the paper's scalars are the uniform case).
 
 use crate::control::{
-    check_nonnegative, check_positive, check_positive_scalar, sig, ControlError, ControlOutput,
-    GainError, NominalState, ReferenceSample, TrackingController,
+    check_nonnegative, check_positive, check_positive_scalar, sig, sig_pair, ControlError,
+    ControlOutput, GainError, NominalState, ReferenceSample, TrackingController,
 };
 use crate::dynamics::{Dynamics, Vector};
 
@@ -130,8 +130,6 @@ pub struct Nftsm<D, const N: usize> {
     l1g1: Vector<N>,
     /// `γ1i − 1`.
     g1m1: Vector<N>,
-    /// `2 − γ2i`.
-    two_m_g2: Vector<N>,
 }
 
 impl<D: Dynamics<N>, const N: usize> Nftsm<D, N> {
@@ -146,7 +144,6 @@ impl<D: Dynamics<N>, const N: usize> Nftsm<D, N> {
             inv_l2g2: gains.lambda2.component_mul(&gains.gamma2).map(|x| 1.0 / x),
             l1g1: gains.lambda1.component_mul(&gains.gamma1),
             g1m1: gains.gamma1.map(|g| g - 1.0),
-            two_m_g2: gains.gamma2.map(|g| 2.0 - g),
             gains,
         })
     }
@@ -184,21 +181,26 @@ impl<D: Dynamics<N>, const N: usize> TrackingController<N> for Nftsm<D, N> {
         let g = &self.gains;
         let e1 = q - r.q;
         let e2 = qd - r.qd;
-        let s = self.surface(&e1, &e2);
-        let rho = nominal.disturbance_bound(g.b, q, qd);
-        let scale = 1.0 / (s.norm() + g.delta);
-        // Λ2⁻¹ Γ2⁻¹ (1 + λ1 γ1 |ε1|^(γ1−1)) sig^(2−γ2)(ε2), elementwise.
-        let mut w = Vector::<N>::zeros();
+        // Per joint: one powf for ε1 (|ε1|^γ1 = |ε1|^(γ1−1) |ε1|), one for ε2.
+        let mut s = Vector::<N>::zeros();
+        let mut equiv = Vector::<N>::zeros();
         for i in 0..N {
             let a1 = e1[i].abs();
-            let lift = if a1 == 0.0 {
-                1.0
+            let p1 = if a1 == 0.0 {
+                0.0
             } else {
-                1.0 + self.l1g1[i] * a1.powf(self.g1m1[i])
+                a1.powf(self.g1m1[i])
             };
-            let equiv =
-                self.inv_l2g2[i] * lift * crate::control::sig_scalar(e2[i], self.two_m_g2[i]);
-            w[i] = g.m2[i] * s[i] + (rho + g.m1[i]) * s[i] * scale + equiv - r.qdd[i];
+            let (sig2, sig2m) = sig_pair(e2[i], g.gamma2[i]);
+            s[i] = e1[i] + g.lambda1[i] * p1 * e1[i] + g.lambda2[i] * sig2;
+            // Λ2⁻¹ Γ2⁻¹ (1 + λ1 γ1 |ε1|^(γ1−1)) sig^(2−γ2)(ε2)
+            equiv[i] = self.inv_l2g2[i] * (1.0 + self.l1g1[i] * p1) * sig2m;
+        }
+        let rho = nominal.disturbance_bound(g.b, q, qd);
+        let scale = 1.0 / (s.norm() + g.delta);
+        let mut w = Vector::<N>::zeros();
+        for i in 0..N {
+            w[i] = g.m2[i] * s[i] + (rho + g.m1[i]) * s[i] * scale + equiv[i] - r.qdd[i];
         }
         // τ = −M0 (w + F − q̈_d) with M0 F = −(C0 q̇ + G0); q̈_d is already in w.
         let t = &nominal.terms;

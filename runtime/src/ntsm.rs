@@ -16,8 +16,8 @@
 //! (`a_i = b_i` by default), with `sat(s/δ)` in place of `sign` as the paper says it did.
 
 use crate::control::{
-    check_nonnegative, check_positive, sat, sig_scalar, ControlError, ControlOutput, GainError,
-    NominalState, ReferenceSample, TrackingController,
+    check_nonnegative, check_positive, sat, sig_pair, sig_scalar, ControlError, ControlOutput,
+    GainError, NominalState, ReferenceSample, TrackingController,
 };
 use crate::dynamics::{Dynamics, Vector};
 
@@ -130,14 +130,17 @@ impl<D: Dynamics<N>, const N: usize> TrackingController<N> for Ntsm<D, N> {
         let g = &self.gains;
         let e1 = q - r.q;
         let e2 = qd - r.qd;
-        let s = self.surface(&e1, &e2);
+        let mut s = e1;
+        let mut eq = Vector::<N>::zeros();
+        for i in 0..N {
+            let (p, m) = sig_pair(e2[i], self.ratio);
+            s[i] += g.c_a[i] * p;
+            eq[i] = self.equiv[i] * m;
+        }
         let gain = g.a[0] + g.a[1] * q.norm() + g.a[2] * qd.norm_squared();
         let mut w = Vector::<N>::zeros();
         for i in 0..N {
-            w[i] = self.equiv[i] * sig_scalar(e2[i], 2.0 - self.ratio)
-                + gain * sat(s[i] / g.delta[i])
-                + g.k[i] * s[i]
-                - r.qdd[i];
+            w[i] = eq[i] + gain * sat(s[i] / g.delta[i]) + g.k[i] * s[i] - r.qdd[i];
         }
         let t = &nominal.terms;
         let tau = t.coriolis_times_qd + t.gravity - t.mass_matrix * w;

@@ -20,7 +20,7 @@ pub struct PlotError {
     pub message: String,
 }
 
-/// One line of a panel.
+/// One line of a panel; non-finite `y` values split it into segments.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
     /// Legend label.
@@ -159,19 +159,29 @@ pub fn draw_panels(
         }
         for s in &panel.series {
             let color = PALETTE[s.color % PALETTE.len()];
-            let pts = decimate(&s.points, 2000);
             let style = ShapeStyle::from(&color).stroke_width(if s.dashed { 1 } else { 2 });
-            let anno = if s.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))
-                    .map_err(|e| err(path, e))?
-            } else {
-                chart
-                    .draw_series(LineSeries::new(pts, style))
-                    .map_err(|e| err(path, e))?
-            };
-            anno.label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            // Non-finite y values break the line into separate segments.
+            let segments: Vec<&[(f64, f64)]> = s
+                .points
+                .split(|p| !p.1.is_finite())
+                .filter(|seg| !seg.is_empty())
+                .collect();
+            for (k, seg) in segments.iter().enumerate() {
+                let pts = decimate(seg, 2000);
+                let anno = if s.dashed {
+                    chart
+                        .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                        .map_err(|e| err(path, e))?
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(pts, style))
+                        .map_err(|e| err(path, e))?
+                };
+                if k == 0 {
+                    anno.label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+                }
+            }
         }
         chart
             .configure_series_labels()
@@ -264,10 +274,10 @@ pub fn joint_figure<const N: usize>(
         }
         panels.push(Panel {
             title: format!("joint {}", j + 1),
-            y_label: if unit.is_empty() {
-                format!("{sym}{}", j + 1)
-            } else {
-                format!("{sym}{} [{unit}]", j + 1)
+            y_label: match quantity {
+                Quantity::Error => format!("q{0} − q_d{0} [rad]", j + 1),
+                _ if unit.is_empty() => format!("{sym}{}", j + 1),
+                _ => format!("{sym}{} [{unit}]", j + 1),
             },
             x_label: "t [s]".into(),
             series,
@@ -308,7 +318,11 @@ pub fn barrier_figure<const N: usize>(
         let clipped = series
             .into_iter()
             .map(|mut s| {
-                s.points.retain(|p| p.1 >= lo && p.1 <= hi);
+                for p in &mut s.points {
+                    if p.1 < lo || p.1 > hi {
+                        p.1 = f64::NAN;
+                    }
+                }
                 s
             })
             .collect();
