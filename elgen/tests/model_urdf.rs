@@ -1,5 +1,6 @@
 //! URDF → Model: bundled robots, cross-check against Pinocchio's reading of the same
 //! URDFs, every error case, and property tests (no panics on mutated input).
+#![allow(clippy::needless_range_loop, clippy::approx_constant)]
 
 use std::path::PathBuf;
 

@@ -179,8 +179,8 @@ pub enum ModelError {
         line: Line,
         /// Link name.
         link: String,
-        /// The tensor as given.
-        inertia: [f64; 6],
+        /// The tensor as given (boxed to keep the error small).
+        inertia: Box<[f64; 6]>,
         /// What is wrong.
         reason: String,
     },

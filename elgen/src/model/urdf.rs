@@ -667,7 +667,7 @@ impl<'a> Reader<'a> {
                     return Err(bad("components must be finite"));
                 }
                 let n = axis.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if !(n > 0.0) || !n.is_finite() {
+                if n == 0.0 || !n.is_finite() {
                     return Err(bad("the axis has zero length"));
                 }
                 for v in axis.iter_mut() {
@@ -868,7 +868,59 @@ impl<'a> Reader<'a> {
 
         let mimic = self.joint_options(&joint_index, &kinds)?;
 
-        // Drives and coordinates.
+        let coordinates = self.assign_drives(&mut bodies, &body_joint, &mimic)?;
+
+        let wanted = self.select(
+            &bodies,
+            &body_joint,
+            &frame_order,
+            &inertial_of,
+            &link_index,
+            &joint_index,
+        )?;
+        let parameters = self.make_parameters(
+            &mut bodies,
+            &body_joint,
+            &frame_order,
+            &inertial_of,
+            &wanted,
+        );
+
+        // Drop all-zero constant inertials.
+        for body in bodies.iter_mut() {
+            body.inertials.retain(|i| {
+                !(i.mass == Value::Const(0.0) && i.inertia.iter().all(|v| *v == Value::Const(0.0)))
+            });
+        }
+
+        check_singular(
+            self.file,
+            &self.raw_joints,
+            &bodies,
+            &body_joint,
+            &coordinates,
+            &parameters,
+        )?;
+
+        Ok(Model {
+            name: self.name,
+            bodies,
+            frames,
+            coordinates,
+            parameters,
+            gravity: g,
+        })
+    }
+
+    /// Sets each body's [`Drive`] (locked, coordinate, or mimic resolved through chains)
+    /// and returns the coordinates.
+    fn assign_drives(
+        &self,
+        bodies: &mut [Body],
+        body_joint: &[usize],
+        mimic: &[Option<(usize, f64, f64)>],
+    ) -> Result<Vec<Coordinate>, ModelError> {
+        let file = self.file();
         let coupled = self.opts.mimic() == MimicMode::Coupled;
         let locked_of = |j: usize| self.opts.locked().get(&self.raw_joints[j].name).copied();
         let mut coordinates = Vec::new();
@@ -959,16 +1011,19 @@ impl<'a> Reader<'a> {
             }
         }
 
-        let wanted = self.select(
-            &bodies,
-            &body_joint,
-            &frame_order,
-            &inertial_of,
-            &link_index,
-            &joint_index,
-        )?;
+        Ok(coordinates)
+    }
 
-        // Parameters, in deterministic order.
+    /// Creates the parameters selected in `wanted`, in deterministic order, and sets the
+    /// inertials' and armatures' values.
+    fn make_parameters(
+        &self,
+        bodies: &mut [Body],
+        body_joint: &[usize],
+        frame_order: &[usize],
+        inertial_of: &[Option<(usize, usize)>],
+        wanted: &BTreeSet<(usize, Quantity)>,
+    ) -> Vec<Parameter> {
         let mut parameters: Vec<Parameter> = Vec::new();
         let mut used: BTreeSet<String> = BTreeSet::new();
         let mut add_param = |base: String, default: f64, doc: String| -> usize {
@@ -983,7 +1038,7 @@ impl<'a> Reader<'a> {
             parameters.push(Parameter { name, default, doc });
             parameters.len() - 1
         };
-        for &l in &frame_order {
+        for &l in frame_order {
             let Some((b, ii)) = inertial_of[l] else {
                 continue;
             };
@@ -1031,30 +1086,7 @@ impl<'a> Reader<'a> {
                 Value::Const(a)
             };
         }
-        // Drop all-zero constant inertials.
-        for body in bodies.iter_mut() {
-            body.inertials.retain(|i| {
-                !(i.mass == Value::Const(0.0) && i.inertia.iter().all(|v| *v == Value::Const(0.0)))
-            });
-        }
-
-        check_singular(
-            self.file,
-            &self.raw_joints,
-            &bodies,
-            &body_joint,
-            &coordinates,
-            &parameters,
-        )?;
-
-        Ok(Model {
-            name: self.name,
-            bodies,
-            frames,
-            coordinates,
-            parameters,
-            gravity: g,
-        })
+        parameters
     }
 
     /// Validates every `<inertial>` in the file (also those of links fixed to the base).
@@ -1078,7 +1110,7 @@ impl<'a> Reader<'a> {
                     file,
                     line,
                     link: rl.name.clone(),
-                    inertia: t,
+                    inertia: Box::new(t),
                     reason,
                 });
             }
@@ -1322,8 +1354,8 @@ fn check_singular(
     let mut has_rot = vec![false; nb];
     for (b, body) in bodies.iter().enumerate() {
         for i in &body.inertials {
-            has_mass[b] |= i.mass.default_value(&parameters) > 0.0;
-            let t = i.inertia.map(|v| v.default_value(&parameters));
+            has_mass[b] |= i.mass.default_value(parameters) > 0.0;
+            let t = i.inertia.map(|v| v.default_value(parameters));
             has_rot[b] |= t[0] > 0.0 || t[3] > 0.0 || t[5] > 0.0;
         }
     }
@@ -1332,7 +1364,7 @@ fn check_singular(
     for (b, body) in bodies.iter().enumerate() {
         let a = body.axis;
         for i in &body.inertials {
-            if i.mass.default_value(&parameters) > 0.0 {
+            if i.mass.default_value(parameters) > 0.0 {
                 let t = i.pose.translation;
                 let c = [
                     t[1] * a[2] - t[2] * a[1],
@@ -1369,7 +1401,7 @@ fn check_singular(
             if k == 0.0 {
                 return false;
             }
-            let arm = body.armature.default_value(&parameters) > 0.0;
+            let arm = body.armature.default_value(parameters) > 0.0;
             match body.kind {
                 JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
                 JointKind::Prismatic => arm || has_mass[b],
@@ -1428,6 +1460,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn rpy_convention() {
         // yaw 90°: x -> y
         let r = rpy_to_matrix([0.0, 0.0, std::f64::consts::FRAC_PI_2]);
