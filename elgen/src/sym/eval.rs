@@ -100,3 +100,38 @@ impl Graph {
         roots.iter().map(|r| v[r.index()]).collect()
     }
 }
+
+impl Graph {
+    /// A readable listing of the live subgraph of `roots`, one `tN = …` line per node
+    /// (constants and leaves inline), for debugging and docs.
+    pub fn dump(&self, roots: &[Id]) -> String {
+        use std::fmt::Write;
+        let name = |i: Id| match *self.node(i) {
+            Node::Const(c) => format!("{c:?}"),
+            Node::Leaf(l) => l.to_string(),
+            _ => format!("t{}", i.0),
+        };
+        let mut s = String::new();
+        for id in self.live(roots) {
+            let rhs = match *self.node(id) {
+                Node::Const(_) | Node::Leaf(_) => continue,
+                Node::Add(a, b) => format!("{} + {}", name(a), name(b)),
+                Node::Sub(a, b) => format!("{} - {}", name(a), name(b)),
+                Node::Mul(a, b) => format!("{} * {}", name(a), name(b)),
+                Node::Div(a, b) => format!("{} / {}", name(a), name(b)),
+                Node::Neg(a) => format!("-{}", name(a)),
+                Node::Sin(a) => format!("sin({})", name(a)),
+                Node::Cos(a) => format!("cos({})", name(a)),
+                Node::Tan(a) => format!("tan({})", name(a)),
+                Node::Exp(a) => format!("exp({})", name(a)),
+                Node::Ln(a) => format!("ln({})", name(a)),
+                Node::Sqrt(a) => format!("sqrt({})", name(a)),
+                Node::Powi(a, n) => format!("{}^{n}", name(a)),
+            };
+            let _ = writeln!(s, "t{} = {rhs}", id.0);
+        }
+        let r: Vec<String> = roots.iter().map(|&r| name(r)).collect();
+        let _ = writeln!(s, "roots: {}", r.join(", "));
+        s
+    }
+}

@@ -400,3 +400,19 @@ fn common_factors() {
     let expect = g.mul(y, inner);
     assert_eq!(r, expect);
 }
+
+#[test]
+fn dump_lists_live_nodes() {
+    let (mut g, x, y, _) = g3();
+    let c = g.constant(2.0);
+    let a = g.add(x, y);
+    let m = g.mul(c, a);
+    let s = g.dump(&[m, x]);
+    assert_eq!(
+        s,
+        format!(
+            "t{} = q0 + qd0\nt{} = 2.0 * t{}\nroots: t{}, q0\n",
+            a.0, m.0, a.0, m.0
+        )
+    );
+}
