@@ -1,0 +1,188 @@
+#!/usr/bin/env bash
+# Pinocchio reference timings for elgen's benchmarks (issue 6, item 5).
+#
+#   bench/pinocchio/run.sh            # full run (about a minute once built)
+#   bench/pinocchio/run.sh --quick    # 3 short batches per algorithm: a smoke test
+#
+# 1. creates bench/.venv (reused) and pip-installs Pinocchio from PyPI (wheel `pin`, which
+#    ships the C++ headers and shared libraries under site-packages/cmeel.prefix) plus the
+#    header-only cmeel wheels it does not pull in itself (Eigen, urdfdom_headers);
+# 2. builds bench/pinocchio/harness.cpp with g++ -O3 -march=native -DNDEBUG, and the URDF
+#    exporter export_model.cpp, into bench/build/pinocchio/ (reused while the source, flags
+#    and CPU are unchanged), and exports the three URDFs to Pinocchio model files;
+# 3. converts tests/fixtures/pinocchio/{ur5,panda}.json into plain-text states;
+# 4. runs the harness (which fails loudly if Pinocchio disagrees with the fixtures), then
+#    prints a markdown table and writes bench/results/pinocchio.json.
+#
+# Environment: PYTHON (interpreter for the venv, default python3), PIN_BENCH_BATCHES
+# (default 21), PIN_BENCH_BATCH_MS (default 30), PIN_BENCH_JSON (output path, default
+# bench/results/pinocchio.json), CXX (default g++).
+set -euo pipefail
+
+PIN_VERSION=4.1.0
+REQS=("pin==${PIN_VERSION}" "cmeel-eigen==3.4.1" "cmeel-urdfdom-headers==3.0.0")
+
+t_start=$(date +%s)
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+BENCH=$(dirname "$HERE")
+ROOT=$(dirname "$BENCH")
+VENV="$BENCH/.venv"
+BUILD="$BENCH/build/pinocchio"
+OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio.json}"
+PY="${PYTHON:-python3}"
+CXX="${CXX:-g++}"
+
+if [[ "${1:-}" == "--quick" ]]; then
+  export PIN_BENCH_BATCHES="${PIN_BENCH_BATCHES:-3}" PIN_BENCH_BATCH_MS="${PIN_BENCH_BATCH_MS:-10}"
+elif [[ $# -gt 0 ]]; then
+  echo "usage: $0 [--quick]" >&2
+  exit 2
+fi
+
+log() { echo "[pinocchio-bench] $*" >&2; }
+
+apt_install() {  # last resort on a bare machine (CI-like machines run as root)
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+    log "installing Debian packages: $*"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
+  else
+    log "missing $*; install it and rerun"
+    exit 1
+  fi
+}
+
+# --- 1. virtualenv with Pinocchio --------------------------------------------------------
+command -v "$PY" >/dev/null || apt_install python3 python3-venv
+if [[ ! -x "$VENV/bin/python" ]]; then
+  log "creating $VENV"
+  if ! "$PY" -m venv "$VENV"; then
+    rm -rf "$VENV"
+    apt_install python3-venv
+    "$PY" -m venv "$VENV"
+  fi
+fi
+STAMP="$VENV/.elgen-bench-requirements"
+if [[ "$(cat "$STAMP" 2>/dev/null || true)" != "${REQS[*]}" ]]; then
+  log "pip install ${REQS[*]}"
+  "$VENV/bin/python" -m pip install --disable-pip-version-check -q "${REQS[@]}"
+  echo "${REQS[*]}" >"$STAMP"
+fi
+
+# Locate the cmeel prefix and its include/lib dirs from the installed files themselves.
+PREFIX=$("$VENV/bin/python" -c 'import os, sysconfig; print(os.path.join(sysconfig.get_paths()["platlib"], "cmeel.prefix"))')
+find_one() {  # find_one DIR PATTERN-for-find -> first match, or exit
+  local hit
+  hit=$(find "$1" -path "$2" -print -quit 2>/dev/null || true)
+  [[ -n "$hit" ]] || { log "not found under $1: $2"; exit 1; }
+  echo "$hit"
+}
+PIN_CONFIG=$(find_one "$PREFIX/include" '*/pinocchio/config.hpp')
+PIN_INC=$(dirname "$(dirname "$PIN_CONFIG")")
+EIGEN_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/Eigen/Core')")")
+URDF_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/urdf_model/model.h')")")
+PIN_LIB=$(dirname "$(find_one "$PREFIX" '*/libpinocchio_parsers.so')")
+HDR_VERSION=$(sed -n 's/^# *define PINOCCHIO_VERSION "\(.*\)"/\1/p' "$PIN_CONFIG")
+[[ "$HDR_VERSION" == "$PIN_VERSION" ]] || { log "headers say Pinocchio $HDR_VERSION, expected $PIN_VERSION"; exit 1; }
+
+# --- 2. build the harness ----------------------------------------------------------------
+command -v "$CXX" >/dev/null || apt_install g++
+mkdir -p "$BUILD"
+# Definitions from Pinocchio's CMake config (pinocchio_headers and pinocchio_parsers
+# targets), without PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION: the algorithms are compiled
+# here from the headers with -O3 -march=native rather than taken from the wheel's
+# precompiled libpinocchio_default.so.
+DEFS=(-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30
+  -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12
+  -DPINOCCHIO_WITH_URDFDOM -DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3
+  -DPINOCCHIO_URDFDOM_HEADERS_MINOR_VERSION=0 -DPINOCCHIO_URDFDOM_HEADERS_PATCH_VERSION=0)
+COMMON=("${DEFS[@]}" -isystem "$PIN_INC" -isystem "$EIGEN_INC" -isystem "$URDF_INC")
+CPU=$(sed -n 's/^model name[[:space:]]*: *//p' /proc/cpuinfo | head -n1)
+build() {  # build NAME CMD... : rebuild only when the source, the command or the CPU changed
+  local name=$1; shift
+  local key
+  key="$(sha256sum "$HERE/$name.cpp" | cut -c1-16) $* | $("$CXX" --version | head -n1) | $CPU"
+  if [[ ! -x "$BUILD/$name" || "$(cat "$BUILD/$name.key" 2>/dev/null || true)" != "$key" ]]; then
+    log "building $name"
+    local t0; t0=$(date +%s)
+    "$@"
+    echo "$key" >"$BUILD/$name.key"
+    log "built $name in $(($(date +%s) - t0)) s"
+  fi
+}
+# export_model calls the wheel's URDF parser, so it is compiled like the wheel (baseline
+# x86-64, no -march=native): see export_model.cpp for the ABI reason.
+build export_model "$CXX" -std=c++17 -O1 "${COMMON[@]}" "$HERE/export_model.cpp" -o "$BUILD/export_model" \
+  -L"$PIN_LIB" -lpinocchio_parsers -lpinocchio_default -lboost_serialization -Wl,-rpath,"$PIN_LIB"
+# The harness: header-only Pinocchio algorithms, compiled here with -O3 -march=native.
+build harness "$CXX" -std=c++17 -O3 -march=native -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/harness" \
+  -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
+
+mkdir -p "$BUILD/models"
+"$BUILD/export_model" "$ROOT/robots/two_link.urdf" "$BUILD/models/two_link.bin"
+"$BUILD/export_model" "$ROOT/robots/ur5_robot.urdf" "$BUILD/models/ur5.bin"
+"$BUILD/export_model" "$ROOT/robots/panda.urdf" "$BUILD/models/panda.bin"
+
+# --- 3. fixture states as plain text -----------------------------------------------------
+mkdir -p "$BUILD/states"
+"$VENV/bin/python" - "$ROOT/tests/fixtures/pinocchio" "$BUILD/states" <<'EOF'
+import json, sys, os
+src, dst = sys.argv[1], sys.argv[2]
+for name in ("ur5", "panda"):
+    d = json.load(open(os.path.join(src, name + ".json")))
+    n, states = d["nv"], d["states"]
+    assert d["nq"] == n, "harness expects nq == nv (no continuous joints)"
+    fmt = lambda xs: " ".join(repr(float(x)) for x in xs)
+    lines = [f"{n} {len(states)}"]
+    for s in states:
+        for key in ("q_angle", "qd", "qdd"):
+            assert len(s[key]) == n
+            lines.append(fmt(s[key]))
+        for key in ("M", "C"):
+            lines.append(fmt(x for row in s[key] for x in row))
+        lines.append(fmt(s["G"]))
+        lines.append(fmt(s["tau"]))
+    with open(os.path.join(dst, name + ".txt"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+EOF
+
+# --- 4. run and report -------------------------------------------------------------------
+log "timing (nice -n 0; batches=${PIN_BENCH_BATCHES:-21}, batch_ms=${PIN_BENCH_BATCH_MS:-30})"
+nice -n 0 "$BUILD/harness" "$BUILD/models" "$BUILD/states" "$BUILD/results.tsv" >&2
+
+mkdir -p "$(dirname "$OUT_JSON")"
+"$VENV/bin/python" - "$BUILD/results.tsv" "$OUT_JSON" "$HDR_VERSION" "$CPU" <<'EOF'
+import json, sys, datetime
+tsv, out, version, cpu = sys.argv[1:5]
+order = ["ur5", "two_link", "panda9", "panda7"]
+labels = {"ur5": "UR5", "two_link": "two_link (armature 5)",
+          "panda9": "Panda, 9 coords (mimic independent)", "panda7": "Panda arm, 7 coords (fingers locked)"}
+algos = ["crba", "rnea", "coriolis", "gravity", "nle", "aba"]
+models, wall = {}, {}
+for line in open(tsv):
+    key, nq, algo, med, _mn, _mx, med_wall = line.split("\t")[:7]
+    m = models.setdefault(key, {"nq": int(nq)})
+    m[algo + "_ns"] = round(float(med), 1)
+    wall.setdefault(key, {})[algo] = float(med_wall)
+assert sorted(models) == sorted(order) and all(len(m) == 7 for m in models.values()), models
+date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+doc = {"pinocchio_version": version, "cpu": cpu, "date": date,
+       "models": {k: models[k] for k in order}}
+with open(out, "w") as f:
+    json.dump(doc, f, indent=2)
+    f.write("\n")
+print(f"Pinocchio {version}, {cpu}, {date}: median ns per call, thread CPU time "
+      "(crba fills the upper triangle only)\n")
+header = ("| model | nq | " + " | ".join(["crba", "rnea", "computeCoriolisMatrix",
+          "computeGeneralizedGravity", "nonLinearEffects", "aba"]) + " |\n"
+          + "|---|---:|" + "---:|" * len(algos))
+print(header)
+for k in order:
+    m = models[k]
+    print(f"| {labels[k]} | {m['nq']} | " + " | ".join(f"{m[a + '_ns']:.0f}" for a in algos) + " |")
+print("\nSame run, wall-clock medians (include time descheduled by other load):\n")
+print(header)
+for k in order:
+    print(f"| {labels[k]} | {models[k]['nq']} | " + " | ".join(f"{wall[k][a]:.0f}" for a in algos) + " |")
+print(f"\nwritten to {out}", file=sys.stderr)
+EOF
+log "wall time $(($(date +%s) - t_start)) s"
