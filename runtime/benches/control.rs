@@ -103,30 +103,32 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-/// Median time per call over batches, for the ratio table.
-fn per_call(mut f: impl FnMut(), target: Duration) -> f64 {
+/// Time per call: the fastest of many short batches (about 100 µs each, or one call when
+/// a call is longer). On a loaded machine a batch that ran without being descheduled is the
+/// best estimate of the cost itself; medians are printed beside it.
+fn per_call(mut f: impl FnMut(), total: Duration) -> (f64, f64) {
     let mut n = 1usize;
     loop {
         let t = Instant::now();
         for _ in 0..n {
             f();
         }
-        if t.elapsed() > target / 20 {
+        if t.elapsed() > Duration::from_micros(100) {
             break;
         }
         n *= 2;
     }
-    let mut v: Vec<f64> = (0..21)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..n {
-                f();
-            }
-            t.elapsed().as_secs_f64() / n as f64
-        })
-        .collect();
+    let start = Instant::now();
+    let mut v = Vec::new();
+    while start.elapsed() < total || v.len() < 5 {
+        let t = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        v.push(t.elapsed().as_secs_f64() / n as f64);
+    }
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[10]
+    (v[0], v[v.len() / 2])
 }
 
 fn ratios() {
@@ -134,11 +136,12 @@ fn ratios() {
     let mut cf = filter(Backend::Auto);
     let mut qp = filter(Backend::Clarabel);
     let (plant, nominal) = (TwoLink::paper_true(), TwoLink::paper_nominal());
+    let d = Duration::from_millis(800);
     let base = per_call(
         || {
             black_box(baseline(&s));
         },
-        Duration::from_millis(400),
+        d,
     );
     let rows = [
         (
@@ -151,25 +154,25 @@ fn ratios() {
                             .unwrap(),
                     );
                 },
-                Duration::from_millis(400),
+                d,
             ),
         ),
         (
-            "NFTSM + closed-form filter",
+            "NFTSM + closed-form filter (active)",
             per_call(
                 || {
                     black_box(filtered_step(&s, &mut cf));
                 },
-                Duration::from_millis(400),
+                d,
             ),
         ),
         (
-            "NFTSM + clarabel QP",
+            "NFTSM + clarabel QP (same problem)",
             per_call(
                 || {
                     black_box(filtered_step(&s, &mut qp));
                 },
-                Duration::from_millis(600),
+                d,
             ),
         ),
         (
@@ -187,44 +190,40 @@ fn ratios() {
                         .len(),
                     );
                 },
-                Duration::from_secs(3),
+                Duration::from_secs(4),
             ),
         ),
     ];
-    println!(
-        "\nratios against the baseline measured in this run (terms() + Cholesky = {:.1} ns):",
-        base * 1e9
-    );
-    println!("| benchmark | time | × baseline |\n|---|---|---|");
-    println!(
-        "| baseline: terms() + Cholesky | {:.1} ns | 1 |",
-        base * 1e9
-    );
-    for (name, t) in rows {
-        let shown = if t > 1e-3 {
+    let fmt = |t: f64| {
+        if t > 1e-3 {
             format!("{:.1} ms", t * 1e3)
         } else if t > 1e-6 {
             format!("{:.2} µs", t * 1e6)
         } else {
             format!("{:.1} ns", t * 1e9)
-        };
-        println!("| {name} | {shown} | {:.1} |", t / base);
-    }
-    let cft = per_call(
-        || {
-            black_box(filtered_step(&s, &mut cf));
-        },
-        Duration::from_millis(300),
-    );
-    let qpt = per_call(
-        || {
-            black_box(filtered_step(&s, &mut qp));
-        },
-        Duration::from_millis(300),
+        }
+    };
+    println!("\nratios against the baseline measured in this run (one terms() + Cholesky of M):");
+    println!(
+        "| benchmark | fastest batch | median batch | × baseline (fastest) |\n|---|---|---|---|"
     );
     println!(
-        "clarabel / closed form on the same problem: {:.0}×",
-        qpt / cft
+        "| baseline: terms() + Cholesky | {} | {} | 1 |",
+        fmt(base.0),
+        fmt(base.1)
+    );
+    for (name, t) in &rows {
+        println!(
+            "| {name} | {} | {} | {:.1} |",
+            fmt(t.0),
+            fmt(t.1),
+            t.0 / base.0
+        );
+    }
+    println!(
+        "clarabel / closed form on the same problem: {:.0}× (fastest), {:.0}× (median)",
+        rows[2].1 .0 / rows[1].1 .0,
+        rows[2].1 .1 / rows[1].1 .1
     );
 }
 

@@ -126,7 +126,7 @@ pub fn min_eigenvalue_spd<const N: usize>(m: &crate::dynamics::Matrix<N>) -> f64
             let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
             let mean = 0.5 * (a + c);
             let half = 0.5 * (a - c);
-            let r = half.hypot(b);
+            let r = (half * half + b * b).sqrt();
             // λ_min = mean − r, written as det / λ_max to avoid cancellation.
             let lmax = mean + r;
             if lmax > 0.0 {
