@@ -299,10 +299,13 @@ fn evaluate(g: &Graph, root: Id, x: &[f64; 4]) -> Option<(f64, f64)> {
     eval_bound(g, root, &env)
 }
 
+/// 512 cases per property, or `PROPTEST_CASES` when set (for longer soak runs).
 fn cfg() -> ProptestConfig {
-    ProptestConfig {
-        cases: 512,
-        ..ProptestConfig::default()
+    let base = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_some() {
+        base
+    } else {
+        ProptestConfig { cases: 512, ..base }
     }
 }
 
@@ -366,6 +369,49 @@ proptest! {
                 prop_assert!(g.node(*id).children().all(|c| c < *id));
             }
         }
+    }
+
+    /// Structural identities, as node ids, for any non-constant expression `e`:
+    /// `e·0 = 0·e = e − e = 0` exactly when `e` does not depend on a NaN/inf constant;
+    /// `e + 0 = e`, `1·e = e`, `e + e = 2·e`; `−(−e) = e` and `(−e)·e = −(e·e)` when
+    /// `−e` is a `Neg` node; `diff` memoized.
+    #[test]
+    fn structural_identities(e in tree(consts())) {
+        let mut g = Graph::new();
+        let r = build(&mut g, &e);
+        if g.as_const(r).is_some() {
+            return Ok(()); // constant folding (signed zeros …), not identities
+        }
+        let (zero, one, two) = (g.constant(0.0), g.constant(1.0), g.constant(2.0));
+        // Folding finite constants can yield inf/NaN (ln 0); such an `e` is kept.
+        let finite = !g.depends_on_nonfinite(r);
+        let is_zero = |g: &Graph, x: Id| g.as_const(x) == Some(0.0); // 0.0 or −0.0
+        let (a, b, c) = (g.mul(r, zero), g.mul(zero, r), g.sub(r, r));
+        prop_assert_eq!(is_zero(&g, a), finite);
+        prop_assert_eq!(is_zero(&g, b), finite);
+        prop_assert_eq!(is_zero(&g, c), finite);
+        prop_assert_eq!(g.add(r, zero), r);
+        prop_assert_eq!(g.mul(one, r), r);
+        // −(−e) = e for Neg nodes (−(a − b) → b − a and friends may re-associate,
+        // e.g. −((−2)·x − y) = y + 2x, whose negation is a Neg node again).
+        let n = g.neg(r);
+        if *g.node(n) == Node::Neg(r) {
+            prop_assert_eq!(g.neg(n), r);
+        }
+        if let Node::Neg(x) = *g.node(r) {
+            prop_assert_eq!(n, x);
+        }
+        let d = g.add(r, r);
+        let t = g.mul(two, r);
+        prop_assert_eq!(d, t);
+        if *g.node(n) == Node::Neg(r) {
+            let rr = g.mul(r, r);
+            let nrr = g.neg(rr);
+            prop_assert_eq!(g.mul(n, r), nrr);
+        }
+        // memoized: same id on a second call
+        let d1 = g.diff(r, Leaf::Q(0));
+        prop_assert_eq!(g.diff(r, Leaf::Q(0)), d1);
     }
 
     /// `diff` agrees with forward-mode duals run on the tree (an independent AD).

@@ -292,7 +292,12 @@ impl Graph {
         self.intern(Node::Leaf(l))
     }
 
-    /// Whether `id` depends on a NaN/±inf constant.
+    /// Whether `id` depends on a NaN/±inf constant (such subexpressions are never
+    /// dropped by `x·0 → 0`, `x − x → 0`, `0/x → 0`).
+    pub fn depends_on_nonfinite(&self, id: Id) -> bool {
+        self.nonfinite[id.index()]
+    }
+
     pub(crate) fn is_nonfinite(&self, id: Id) -> bool {
         self.nonfinite[id.index()]
     }

@@ -92,7 +92,8 @@ impl Graph {
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);
         if let (Some(u), Some(v)) = (xa, xb) {
-            if u == v && !self.is_nonfinite(u) {
+            if u == v {
+                // scale() keeps `0·u` when u depends on NaN/inf, so this is safe.
                 return self.scale(ka + kb, Some(u));
             }
             if ka == kb && self.is_pythagorean(u, v) {
@@ -134,7 +135,8 @@ impl Graph {
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);
         if let (Some(u), Some(v)) = (xa, xb) {
-            if u == v && !self.is_nonfinite(u) {
+            if u == v {
+                // scale() keeps `0·u` when u depends on NaN/inf, so this is safe.
                 return self.scale(ka - kb, Some(u));
             }
             if kb < 0.0 {
