@@ -642,12 +642,16 @@ impl<const N: usize> SafetyFilter<N> {
         } else {
             0
         };
-        let mut settings = DefaultSettings::<f64>::default();
-        settings.verbose = false;
-        settings.presolve_enable = false;
-        settings.input_sparse_dropzeros = false;
-        settings.equilibrate_enable = false;
-        settings.max_iter = 100;
+        // Data updates need presolve off and structural zeros kept; equilibration is off
+        // so that the scaling does not depend on the placeholder data of the set-up.
+        let settings = DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            equilibrate_enable: false,
+            max_iter: 100,
+            ..Default::default()
+        };
         let err = |e: String| FilterError::Solver(e);
         // Hard: n = N.
         let p_hard = diag_upper(&vec![1.0; N]);

@@ -9,10 +9,12 @@
 //!   clarabel otherwise) with a robust variant.
 //! - [`sim`]: RK4 / Dormand–Prince closed-loop simulation with zero-order-hold control,
 //!   logs and CSV; [`plot`]: SVG figures; [`scenarios`]: the paper's section 4.
-//! - [`reference`] (feature `reference-models`): the hand-written two-link arm used as a
+//! - [`mod@reference`] (feature `reference-models`): the hand-written two-link arm used as a
 //!   test oracle until the generated model replaces it.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN, which `x <= 0.0` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod barrier;
 pub mod control;

@@ -8,8 +8,8 @@
 //! ```
 //!
 //! Why not the paper's "ANTSM": section 4.1 compares against an "ANTSM" from its
-//! reference [16] with surface `s = σ + C_a ε2^(α/β)` and `τ_eq = −M0 (Π + F)`, but it never
-//! defines `σ` or `Π`, and reference [16] (an arctan-based ATNTSM) could not be identified
+//! reference \[16\] with surface `s = σ + C_a ε2^(α/β)` and `τ_eq = −M0 (Π + F)`, but it never
+//! defines `σ` or `Π`, and reference \[16\] (an arctan-based ATNTSM) could not be identified
 //! well enough to rebuild them. The paper's own Proposition 1 compares NFTSM with the
 //! conventional nonsingular TSM of eq. 7–8, so that is the comparison built here, with
 //! Table 1's `C_a`, `α`, `β`, `k` and the switching gain of the ANTSM's `τ_sw`

@@ -340,7 +340,7 @@ pub fn barrier_figure<const N: usize>(
 /// An arm configuration to draw: polyline of joint positions `(x, z)` from the base.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
-    /// Time [s].
+    /// Time (s).
     pub t: f64,
     /// Base, elbow, …, tip.
     pub points: Vec<(f64, f64)>,

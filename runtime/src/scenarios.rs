@@ -22,9 +22,9 @@ use crate::sim::{simulate, Filtered, Integrator, Log, SimConfig, SimError};
 /// How to run a scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunOptions {
-    /// Duration [s] (10 in the paper).
+    /// Duration (s) (10 in the paper).
     pub duration: f64,
-    /// Control period [s] (zero-order hold).
+    /// Control period (s) (zero-order hold).
     pub control_period: f64,
     /// Plant integrator.
     pub integrator: Integrator,

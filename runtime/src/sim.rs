@@ -144,7 +144,7 @@ impl<C: TrackingController<N>, const N: usize> ControlLoop<N> for Filtered<C, N>
 pub enum Integrator {
     /// Classical RK4 with a fixed step `dt` (must divide the control period).
     Rk4 {
-        /// Step [s].
+        /// Step (s).
         dt: f64,
     },
     /// Adaptive Dormand–Prince 5(4) with error control per component,
@@ -154,7 +154,7 @@ pub enum Integrator {
         rtol: f64,
         /// Absolute tolerance.
         atol: f64,
-        /// Largest step [s].
+        /// Largest step (s).
         max_step: f64,
     },
 }
@@ -162,9 +162,9 @@ pub enum Integrator {
 /// Simulation set-up.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig<const N: usize> {
-    /// Final time [s].
+    /// Final time (s).
     pub duration: f64,
-    /// Control period [s]: the torque is held (zero-order hold) between ticks.
+    /// Control period (s): the torque is held (zero-order hold) between ticks.
     pub control_period: f64,
     /// Integrator.
     pub integrator: Integrator,

@@ -333,3 +333,51 @@ fn csv_log_has_header_and_rows() {
     assert!(head.contains("h_joint_box") && head.ends_with("status,slack"));
     assert_eq!(lines.count(), l.len());
 }
+
+/// Closed loop with torque limits too tight for the barrier: the run completes without
+/// NaN, and the ticks where the relaxed fallback was used are in the log.
+#[test]
+fn closed_loop_infeasible_ticks_are_reported() {
+    let (plant, nominal) = (TwoLink::paper_true(), TwoLink::paper_nominal());
+    let limits = TorqueLimits::symmetric(Vector::<2>::new(40.0, 40.0));
+    let filter = SafetyFilter::new(FilterSettings {
+        torque_limits: Some(limits),
+        ..Default::default()
+    })
+    .unwrap()
+    .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
+    .unwrap();
+    let mut l = Filtered::with_filter(Nftsm::new(nominal, NftsmGains::paper()).unwrap(), filter);
+    let cfg = SimConfig {
+        duration: 1.5,
+        control_period: 1e-4,
+        integrator: Integrator::Rk4 { dt: 1e-4 },
+        q0: Vector::<2>::new(0.5, 0.0),
+        qd0: Vector::<2>::zeros(),
+    };
+    let log = simulate(
+        &plant,
+        &scenarios::sinusoid_reference,
+        &mut l,
+        |t, _: &Vector<2>, _: &Vector<2>| scenarios::paper_disturbance(t),
+        &cfg,
+    )
+    .unwrap();
+    assert!(!metrics::has_non_finite(&log));
+    assert!(log.tau.iter().all(|t| t.amax() <= 40.0 + 1e-6));
+    let relaxed = metrics::status_count(&log, FilterStatus::Relaxed.code());
+    let projected = metrics::status_count(&log, FilterStatus::Projected.code());
+    eprintln!(
+        "relaxed ticks {relaxed}, projected {projected}, min h {:.3e}",
+        metrics::min_h(&log, 0)
+    );
+    assert!(
+        relaxed > 0,
+        "the torque limit should make some ticks infeasible"
+    );
+    assert!(log.slack.iter().any(|&s| s > 0.0));
+    assert_eq!(
+        metrics::status_count(&log, FilterStatus::Fallback.code()),
+        0
+    );
+}

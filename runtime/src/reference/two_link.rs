@@ -25,19 +25,19 @@ use crate::dynamics::{Dynamics, Matrix, Terms, Vector};
 /// The two-link arm with point masses and armature.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoLink {
-    /// Mass at the end of link 1 [kg].
+    /// Mass at the end of link 1 (kg).
     pub m1: f64,
-    /// Mass at the end of link 2 [kg].
+    /// Mass at the end of link 2 (kg).
     pub m2: f64,
-    /// Length of link 1 [m].
+    /// Length of link 1 (m).
     pub r1: f64,
-    /// Length of link 2 [m].
+    /// Length of link 2 (m).
     pub r2: f64,
-    /// Armature of joint 1 [kg m²].
+    /// Armature of joint 1 (kg m²).
     pub j1: f64,
-    /// Armature of joint 2 [kg m²].
+    /// Armature of joint 2 (kg m²).
     pub j2: f64,
-    /// Gravity [m/s²].
+    /// Gravity (m/s²).
     pub g: f64,
 }
 
@@ -172,7 +172,7 @@ impl Dynamics<2> for TwoLink {
 /// the paper; see [`TipWall`] for the physical constraint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PrintedWall {
-    /// Wall height `H` [m] (1.5 in the paper).
+    /// Wall height `H` (m) (1.5 in the paper).
     pub height: f64,
     /// `r1`.
     pub r1: f64,
@@ -215,7 +215,7 @@ impl Barrier<2> for PrintedWall {
 /// below a horizontal wall at height `H`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TipWall {
-    /// Wall height `H` [m].
+    /// Wall height `H` (m).
     pub height: f64,
     /// `r1`.
     pub r1: f64,
