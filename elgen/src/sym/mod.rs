@@ -13,13 +13,14 @@
 //!   `x/c → (1/c)·x`; operands of `+` and `·` ordered by id; negations and constant
 //!   factors pulled outward; like terms `k₁x ± k₂x → (k₁±k₂)x` (so `x − x → 0`);
 //!   common factors `k·u ± k·v → k·(u ± v)`, `f·x ± f·y → f·(x ± y)`;
+//!   cancellation `(x + y) − y → x`, `(x − y) + y → x`, `x − (x − y) → y`;
 //!   `k sin²q + k cos²q → k`; `sin q_i → SinQ(i)`; `powi` folding. Rules that would drop
 //!   a subexpression never fire when it depends on a NaN/inf constant.
 //! - Simplification only changes results by floating-point rounding (reassociated
 //!   constant factors, `x/c → (1/c)·x`, factoring); it does not apply identities that
-//!   fail at special points (`x/x`, `exp(ln x)`, `sqrt(x²)`) except `x·0 → 0`, `0/x → 0`
-//!   and `x − x → 0`, which the rigid-body algorithms rely on and which differ only where
-//!   `x` is non-finite (or `0/0`).
+//!   fail at special points (`x/x`, `exp(ln x)`, `sqrt(x²)`) except `x·0 → 0`, `0/x → 0`,
+//!   `x − x → 0` and the cancellations, which the rigid-body algorithms rely on and which
+//!   differ only where the dropped term is non-finite at run time (or at `0/0`).
 //! - Hash-consing is local: it finds equal nodes, not equal values (`a·(b+c)` and
 //!   `a·b + a·c` stay distinct unless a rule maps one onto the other).
 //!

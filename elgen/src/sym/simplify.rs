@@ -89,6 +89,12 @@ impl Graph {
         if self.is_zero(b) {
             return a;
         }
+        // (x − y) + y → x
+        match (*self.node(a), *self.node(b)) {
+            (Node::Sub(x, y), _) if y == b && !self.is_nonfinite(b) => return x,
+            (_, Node::Sub(x, y)) if y == a && !self.is_nonfinite(a) => return x,
+            _ => {}
+        }
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);
         if let (Some(u), Some(v)) = (xa, xb) {
@@ -131,6 +137,13 @@ impl Graph {
         }
         if self.is_zero(a) {
             return self.neg(b);
+        }
+        // (x + y) − y → x, (x + y) − x → y, x − (x − y) → y
+        match (*self.node(a), *self.node(b)) {
+            (Node::Add(x, y), _) if y == b && !self.is_nonfinite(b) => return x,
+            (Node::Add(x, y), _) if x == b && !self.is_nonfinite(b) => return y,
+            (_, Node::Sub(x, y)) if x == a && !self.is_nonfinite(a) => return y,
+            _ => {}
         }
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);

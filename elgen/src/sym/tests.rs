@@ -416,3 +416,20 @@ fn dump_lists_live_nodes() {
         )
     );
 }
+
+#[test]
+fn cancellation() {
+    let (mut g, x, y, _) = g3();
+    let s = g.add(x, y);
+    assert_eq!(g.sub(s, y), x);
+    assert_eq!(g.sub(s, x), y);
+    let d = g.sub(x, y);
+    assert_eq!(g.add(d, y), x);
+    assert_eq!(g.add(y, d), x);
+    assert_eq!(g.sub(x, d), y);
+    // not when the cancelled term depends on a NaN/inf constant
+    let inf = g.constant(f64::INFINITY);
+    let yi = g.add(y, inf);
+    let s = g.add(x, yi);
+    assert_ne!(g.sub(s, yi), x);
+}
