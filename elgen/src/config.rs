@@ -74,6 +74,8 @@ pub struct Generated {
     pub op_counts: Vec<(Output, OpCount)>,
     /// Input files read (for `cargo:rerun-if-changed`).
     pub inputs: Vec<PathBuf>,
+    /// The emission options used (source name and input hash of the header).
+    pub emit_options: EmitOptions,
 }
 
 /// Builder for a generation run (see the module docs).
@@ -231,6 +233,7 @@ pub fn generate_one(
     let code = emit_dynamics(&model, &sd, &opts);
     let op_counts = op_counts(&sd);
     Ok(Generated {
+        emit_options: opts,
         file_name: format!("{}.rs", snake_case(&type_name)),
         type_name,
         code,

@@ -68,17 +68,17 @@ impl<'a> FnEmitter<'a> {
                     match l {
                         Leaf::Q(i) => {
                             used_args.insert("q");
-                            let i = i as usize;
+                            let i = Literal::usize_unsuffixed(i as usize);
                             stmts.extend(quote!(let #name = q[#i];));
                         }
                         Leaf::Qd(i) => {
                             used_args.insert("qd");
-                            let i = i as usize;
+                            let i = Literal::usize_unsuffixed(i as usize);
                             stmts.extend(quote!(let #name = qd[#i];));
                         }
                         Leaf::Qdd(i) => {
                             used_args.insert("qdd");
-                            let i = i as usize;
+                            let i = Literal::usize_unsuffixed(i as usize);
                             stmts.extend(quote!(let #name = qdd[#i];));
                         }
                         Leaf::Param(i) => {
@@ -89,7 +89,7 @@ impl<'a> FnEmitter<'a> {
                             used_args.insert("q");
                             let both = live_leaves.contains(&Leaf::CosQ(i));
                             let s = leaf_ident(Leaf::SinQ(i));
-                            let iu = i as usize;
+                            let iu = Literal::usize_unsuffixed(i as usize);
                             if both {
                                 let c = leaf_ident(Leaf::CosQ(i));
                                 stmts.extend(quote!(let (#s, #c) = q[#iu].sin_cos();));
@@ -102,7 +102,7 @@ impl<'a> FnEmitter<'a> {
                             let both = live_leaves.contains(&Leaf::SinQ(i));
                             if !both {
                                 let c = leaf_ident(Leaf::CosQ(i));
-                                let iu = i as usize;
+                                let iu = Literal::usize_unsuffixed(i as usize);
                                 stmts.extend(quote!(let #c = q[#iu].cos();));
                             }
                         }

@@ -8,6 +8,7 @@
 //! computed once. No allocation, no panics, no `unsafe`. The output is formatted with
 //! prettyplease and is byte-identical for the same input.
 
+pub mod controller_crate;
 mod function;
 
 use proc_macro2::TokenStream;
@@ -90,6 +91,7 @@ pub fn emit_dynamics(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions) -
 /// The tokens of the dynamics module (unformatted).
 pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions) -> TokenStream {
     let n = sd.dof;
+    let n_lit = proc_macro2::Literal::usize_unsuffixed(n);
     let ty = format_ident!(
         "{}",
         opts.type_name
@@ -123,12 +125,16 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
     );
     let coord_names = model.coordinates.iter().map(|c| c.name.as_str());
     let frame_names: Vec<&str> = model.frames.iter().map(|f| f.name.as_str()).collect();
-    let n_frames = frame_names.len();
+    let n_frames = proc_macro2::Literal::usize_unsuffixed(frame_names.len());
     let param_names = model.parameters.iter().map(|p| p.name.as_str());
-    let n_params = model.parameters.len();
+    let n_params = proc_macro2::Literal::usize_unsuffixed(model.parameters.len());
+    let scale = model.parameters.iter().map(|p| {
+        let name = format_ident!("{}", p.name);
+        quote!(self.#name *= k;)
+    });
 
-    let vec_n = quote!(#rt::Vector<#n>);
-    let mat_n = quote!(#rt::Matrix<#n>);
+    let vec_n = quote!(#rt::Vector<#n_lit>);
+    let mat_n = quote!(#rt::Matrix<#n_lit>);
 
     let matrix = |roots: &[crate::sym::Id], args: &[&str]| -> TokenStream {
         let (body, vals) = emit(roots, args);
@@ -137,11 +143,11 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
             let col = (0..n).map(|i| &vals[i * n + j]);
             quote!([#(#col),*])
         });
-        quote!({ #body #na::SMatrix::<f64, #n, #n>::from([#(#cols),*]) })
+        quote!({ #body #na::SMatrix::<f64, #n_lit, #n_lit>::from([#(#cols),*]) })
     };
     let vector = |roots: &[crate::sym::Id], args: &[&str]| -> TokenStream {
         let (body, vals) = emit(roots, args);
-        quote!({ #body #na::SVector::<f64, #n>::from([#(#vals),*]) })
+        quote!({ #body #na::SVector::<f64, #n_lit>::from([#(#vals),*]) })
     };
     let scalar = |root: crate::sym::Id, args: &[&str]| -> TokenStream {
         let (body, vals) = emit(&[root], args);
@@ -171,9 +177,9 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         quote!({
             #body
             #rt::Terms {
-                mass_matrix: #na::SMatrix::<f64, #n, #n>::from([#(#cols),*]),
-                coriolis_times_qd: #na::SVector::<f64, #n>::from([#(#cq),*]),
-                gravity: #na::SVector::<f64, #n>::from([#(#gv),*]),
+                mass_matrix: #na::SMatrix::<f64, #n_lit, #n_lit>::from([#(#cols),*]),
+                coriolis_times_qd: #na::SVector::<f64, #n_lit>::from([#(#cq),*]),
+                gravity: #na::SVector::<f64, #n_lit>::from([#(#gv),*]),
             }
         })
     };
@@ -183,6 +189,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         let (body, vals) = emit(&roots, &[]);
         let rv = &vals[..9];
         let (px, py, pz) = (&vals[9], &vals[10], &vals[11]);
+        let k = proc_macro2::Literal::usize_unsuffixed(k);
         quote!(#k => {
             #body
             let rotation = #na::Rotation3::from_matrix_unchecked(#na::Matrix3::new(#(#rv),*));
@@ -207,10 +214,16 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         }
 
         impl #ty {
+            /// Multiply every runtime parameter by `k` (e.g. a nominal model with
+            /// underestimated masses: `k = 0.8`).
+            pub fn scale_parameters(&mut self, k: f64) {
+                let _ = k;
+                #(#scale)*
+            }
             /// Number of generalized coordinates.
-            pub const DOF: usize = #n;
+            pub const DOF: usize = #n_lit;
             /// Names of the generalized coordinates, in order.
-            pub const COORDINATES: [&'static str; #n] = [#(#coord_names),*];
+            pub const COORDINATES: [&'static str; #n_lit] = [#(#coord_names),*];
             /// Names of the frames `frame_pose` computes, in order.
             pub const FRAMES: [&'static str; #n_frames] = [#(#frame_names),*];
             /// Names of the runtime parameters (the struct's fields), in order.
@@ -218,7 +231,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         }
 
         #[allow(clippy::all, clippy::pedantic, unused_parens)]
-        impl #rt::Dynamics<#n> for #ty {
+        impl #rt::Dynamics<#n_lit> for #ty {
             fn coordinate_names(&self) -> &'static [&'static str] {
                 &Self::COORDINATES
             }
@@ -228,7 +241,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
             fn gravity(&self, q: &#vec_n) -> #vec_n #g
             fn inverse_dynamics(&self, q: &#vec_n, qd: &#vec_n, qdd: &#vec_n) -> #vec_n #tau
             fn nonlinear_effects(&self, q: &#vec_n, qd: &#vec_n) -> #vec_n #nle
-            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n> #terms
+            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n_lit> #terms
             fn kinetic_energy(&self, q: &#vec_n, qd: &#vec_n) -> f64 #ke
             fn potential_energy(&self, q: &#vec_n) -> f64 #pe
             fn frame_names(&self) -> &'static [&'static str] {

@@ -1,0 +1,491 @@
+//! `elgen`: generate a controller crate, inspect or evaluate a model.
+//!
+//! ```text
+//! elgen MODEL [--out DIR] [--force]      write a controller crate (default ./<name>_controller)
+//! elgen info MODEL                        joints, frames, parameters, operation counts
+//! elgen eval MODEL --q … [--qd …] [--qdd …] [--json]
+//! ```
+//! MODEL is a URDF (its `*.elgen.toml` sidecar is picked up) or a description (`*.toml`).
+//! Model options (`--lock`, `--mimic`, `--gravity`, `--armature`, `--symbolic`, `--no-snap`)
+//! are accepted by every subcommand.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use elgen::derive::numeric::Numeric;
+use elgen::emit::controller_crate::{default_out_dir, write_controller_crate, CrateOptions};
+use elgen::model::options::{MimicMode, ModelOptions};
+use elgen::model::Model;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "elgen",
+    version,
+    about = "Generate specialized Rust dynamics and controllers for Euler–Lagrange systems",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    generate: GenerateArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Write a controller crate for MODEL (the default command).
+    Generate(GenerateArgs),
+    /// Print the model: coordinates, frames, parameters, operation counts per output.
+    Info {
+        #[command(flatten)]
+        model: ModelArgs,
+    },
+    /// Evaluate M, C, C q̇, G (and τ with --qdd) at one state, without compiling anything.
+    Eval {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Joint positions, comma-separated, one per coordinate.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            required = true
+        )]
+        q: Vec<f64>,
+        /// Joint velocities (default 0).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qd: Option<Vec<f64>>,
+        /// Joint accelerations: also print τ = M q̈ + C q̇ + G.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qdd: Option<Vec<f64>>,
+        /// Set a runtime parameter, NAME=VALUE (repeatable).
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+        /// Print one JSON object (keys joints, M, C, Cqd, G, and tau with --qdd).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug, Clone)]
+struct GenerateArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Output directory (default: ./<model name>_controller).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// Replace the output directory if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Path of the elgen-runtime crate the generated crate depends on (default: the one
+    /// this elgen was built from).
+    #[arg(long, value_name = "DIR")]
+    runtime: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+struct ModelArgs {
+    /// A URDF (with its optional `<name>.elgen.toml` sidecar) or a description (`.toml`).
+    #[arg(value_name = "MODEL", required = true)]
+    path: Option<PathBuf>,
+    /// Lock a joint at a value (rad or m), JOINT=VALUE; repeatable.
+    #[arg(long = "lock", value_name = "JOINT=VALUE")]
+    lock: Vec<String>,
+    /// Mimic joints: coupled (q_j = k q_i + c, default) or independent coordinates.
+    #[arg(long, value_enum)]
+    mimic: Option<Mimic>,
+    /// Gravity in the base frame, x,y,z [m/s²] (default 0,0,-9.81).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 3)]
+    gravity: Option<Vec<f64>>,
+    /// Joint armature (rotor inertia), JOINT=VALUE [kg m²]; repeatable.
+    #[arg(long = "armature", value_name = "JOINT=VALUE")]
+    armature: Vec<String>,
+    /// Keep inertial parameters symbolic (runtime fields), e.g. `link2.mass`, `*.mass`.
+    #[arg(long = "symbolic", value_name = "SELECTOR")]
+    symbolic: Vec<String>,
+    /// Do not snap near-0/±1 URDF constants to exact values.
+    #[arg(long)]
+    no_snap: bool,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy)]
+enum Mimic {
+    Coupled,
+    Independent,
+}
+
+/// A CLI error: a message with its context, printed as `elgen: …`.
+struct Failure(String);
+
+impl<E: std::fmt::Display> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Generate(args)) => generate(&args),
+        Some(Command::Info { model }) => info(&model),
+        Some(Command::Eval {
+            model,
+            q,
+            qd,
+            qdd,
+            params,
+            json,
+        }) => eval(&model, q, qd, qdd, &params, json),
+        None => generate(&cli.generate),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(msg)) => {
+            eprintln!("elgen: error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn key_value(s: &str, what: &str) -> Result<(String, f64), Failure> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| Failure(format!("{what} `{s}`: expected NAME=VALUE")))?;
+    let x: f64 = v
+        .trim()
+        .parse()
+        .map_err(|_| Failure(format!("{what} `{s}`: `{v}` is not a number")))?;
+    if !x.is_finite() {
+        return Err(Failure(format!("{what} `{s}`: value must be finite")));
+    }
+    Ok((k.trim().to_string(), x))
+}
+
+impl ModelArgs {
+    fn path(&self) -> Result<&Path, Failure> {
+        self.path
+            .as_deref()
+            .ok_or_else(|| Failure("no MODEL given (see elgen --help)".into()))
+    }
+
+    fn options(&self) -> Result<ModelOptions, Failure> {
+        let mut o = ModelOptions::default();
+        for l in &self.lock {
+            let (j, v) = key_value(l, "--lock")?;
+            o = o.with_locked(j, v);
+        }
+        if let Some(m) = self.mimic {
+            o = o.with_mimic(match m {
+                Mimic::Coupled => MimicMode::Coupled,
+                Mimic::Independent => MimicMode::Independent,
+            });
+        }
+        if let Some(g) = &self.gravity {
+            if g.len() != 3 || g.iter().any(|x| !x.is_finite()) {
+                return Err(Failure(
+                    "--gravity: expected three finite numbers x,y,z".into(),
+                ));
+            }
+            o = o.with_gravity([g[0], g[1], g[2]]);
+        }
+        for a in &self.armature {
+            let (j, v) = key_value(a, "--armature")?;
+            o = o.with_armature(j, v);
+        }
+        for s in &self.symbolic {
+            o = o.with_symbolic(s.clone());
+        }
+        if self.no_snap {
+            o = o.with_snap_tolerance(None);
+        }
+        Ok(o)
+    }
+
+    fn load(&self) -> Result<(Model, elgen::description::LoadInfo), Failure> {
+        let path = self.path()?;
+        let (model, info) = elgen::load_model(path, &self.options()?)?;
+        if info.sidecar {
+            if let Some(d) = &info.description {
+                eprintln!("elgen: using sidecar description {}", d.display());
+            }
+        }
+        Ok((model, info))
+    }
+}
+
+/// Run `work`, showing a spinner on stderr if it takes longer than a second.
+fn with_progress<T>(message: &str, work: impl FnOnce() -> T) -> T {
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let msg = message.to_string();
+    let spinner = std::thread::spawn(move || {
+        if rx.recv_timeout(Duration::from_secs(1)).is_ok() {
+            return;
+        }
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_message(msg);
+        bar.enable_steady_tick(Duration::from_millis(100));
+        let _ = rx.recv();
+        bar.finish_and_clear();
+    });
+    let out = work();
+    let _ = tx.send(());
+    let _ = spinner.join();
+    out
+}
+
+fn generate(args: &GenerateArgs) -> Result<(), Failure> {
+    let path = args.model.path()?.to_path_buf();
+    let opts = args.model.options()?;
+    let g = with_progress("deriving and emitting the dynamics", || {
+        elgen::config::generate_one(&path, None, &opts, "::elgen_runtime")
+    })?;
+    if g.info.sidecar {
+        if let Some(d) = &g.info.description {
+            eprintln!("elgen: using sidecar description {}", d.display());
+        }
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&g.model));
+    let runtime_dir = args
+        .runtime
+        .clone()
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime"));
+    if !runtime_dir.join("Cargo.toml").is_file() {
+        return Err(Failure(format!(
+            "{}: no elgen-runtime crate there (pass --runtime DIR)",
+            runtime_dir.display()
+        )));
+    }
+    let crate_name = out
+        .file_name()
+        .map(|s| {
+            s.to_string_lossy()
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect::<String>()
+        })
+        .filter(|s| !s.is_empty() && !s.starts_with(|c: char| c.is_ascii_digit()))
+        .unwrap_or_else(|| "controller".into());
+    let files = write_controller_crate(
+        &g,
+        &out,
+        &CrateOptions {
+            crate_name,
+            runtime_dir,
+            force: args.force,
+        },
+    )?;
+    println!(
+        "wrote {} ({} files) for `{}` ({} coordinates):",
+        out.display(),
+        files.len(),
+        g.model.name,
+        g.model.dof()
+    );
+    for f in &files {
+        println!("  {}", f.display());
+    }
+    println!(
+        "next: cd {} && cargo run --release --example simulate",
+        out.display()
+    );
+    Ok(())
+}
+
+fn info(args: &ModelArgs) -> Result<(), Failure> {
+    let (model, info) = args.load()?;
+    let sd = with_progress("deriving the dynamics", || {
+        elgen::derive::symbolic::derive_all(&model)
+    });
+    println!(
+        "model {}: {} coordinates, {} bodies, {} frames",
+        model.name,
+        model.dof(),
+        model.bodies.len(),
+        model.frames.len()
+    );
+    println!("  urdf: {}", info.urdf.display());
+    if let Some(d) = &info.description {
+        println!(
+            "  description: {}{}",
+            d.display(),
+            if info.sidecar { " (sidecar)" } else { "" }
+        );
+    }
+    println!("  gravity: {:?}", model.gravity);
+    println!("coordinates:");
+    for (i, c) in model.coordinates.iter().enumerate() {
+        let b = &model.bodies[c.body];
+        let lim = match (b.limits.lower, b.limits.upper) {
+            (Some(a), Some(u)) => format!(" [{a}, {u}]"),
+            _ => String::new(),
+        };
+        println!("  {i}: {} ({:?}, axis {:?}){lim}", c.name, b.kind, b.axis);
+    }
+    let followers: Vec<String> = model
+        .bodies
+        .iter()
+        .filter_map(|b| match b.drive {
+            elgen::model::Drive::Mimic {
+                coordinate,
+                multiplier,
+                offset,
+            } => Some(format!(
+                "  {} = {multiplier}·{} + {offset}",
+                b.joint, model.coordinates[coordinate].name
+            )),
+            elgen::model::Drive::Locked(v) => Some(format!("  {} locked at {v}", b.joint)),
+            elgen::model::Drive::Coordinate(_) => None,
+        })
+        .collect();
+    if !followers.is_empty() {
+        println!("mimic and locked joints:");
+        for f in followers {
+            println!("{f}");
+        }
+    }
+    println!(
+        "frames: {}",
+        model
+            .frames
+            .iter()
+            .map(|f| f.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if model.parameters.is_empty() {
+        println!("parameters: none (all inertial values folded to constants)");
+    } else {
+        println!("parameters:");
+        for p in &model.parameters {
+            println!("  {} = {} ({})", p.name, p.default, p.doc);
+        }
+    }
+    println!("operation counts (add+sub, mul, div, trig, sqrt, other, neg; total = add+mul+div):");
+    for o in elgen::derive::symbolic::Output::ALL {
+        let c = sd.op_count(o);
+        println!("  {:<6} total {:>6}   {c}", o.short_name(), c.total());
+    }
+    Ok(())
+}
+
+fn eval(
+    args: &ModelArgs,
+    q: Vec<f64>,
+    qd: Option<Vec<f64>>,
+    qdd: Option<Vec<f64>>,
+    params: &[String],
+    json: bool,
+) -> Result<(), Failure> {
+    let (model, _) = args.load()?;
+    let n = model.dof();
+    let check = |name: &str, v: &[f64]| -> Result<(), Failure> {
+        if v.len() != n {
+            return Err(Failure(format!(
+                "--{name}: {} values given, the model has {n} coordinates ({})",
+                v.len(),
+                model
+                    .coordinates
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(Failure(format!("--{name}: {x} is not finite")));
+        }
+        Ok(())
+    };
+    check("q", &q)?;
+    let qd = qd.unwrap_or_else(|| vec![0.0; n]);
+    check("qd", &qd)?;
+    if let Some(a) = &qdd {
+        check("qdd", a)?;
+    }
+    let mut values = model.default_parameters();
+    for p in params {
+        let (name, v) = key_value(p, "--param")?;
+        let i = model
+            .parameters
+            .iter()
+            .position(|x| x.name == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = model.parameters.iter().map(|x| x.name.as_str()).collect();
+                Failure(format!(
+                    "--param: no parameter `{name}` (the model has: {})",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                ))
+            })?;
+        values[i] = v;
+    }
+    let num = Numeric::with_parameters(&model, values);
+    let m = num.mass_matrix(&q);
+    let c = num.coriolis_matrix(&q, &qd);
+    let rows = |mat: &elgen::derive::Mat<f64>| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| *mat.get(i, j)).collect())
+            .collect()
+    };
+    let cqd = num.coriolis_times_qd(&q, &qd);
+    let g = num.gravity(&q);
+    let tau = qdd.as_ref().map(|a| num.inverse_dynamics(&q, &qd, a));
+    if json {
+        let mut obj = serde_json::json!({
+            "joints": model.coordinates.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+            "M": rows(&m),
+            "C": rows(&c),
+            "Cqd": cqd,
+            "G": g,
+        });
+        if let Some(t) = tau {
+            obj["tau"] = serde_json::json!(t);
+        }
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+    } else {
+        let show = |name: &str, r: &[Vec<f64>]| {
+            println!("{name} =");
+            for row in r {
+                println!(
+                    "  [{}]",
+                    row.iter()
+                        .map(|x| format!("{x:>14.8e}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+        };
+        println!(
+            "joints: {}",
+            model
+                .coordinates
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        show("M", &rows(&m));
+        show("C", &rows(&c));
+        show("C q̇", &[cqd]);
+        show("G", &[g]);
+        if let Some(t) = tau {
+            show("τ", &[t]);
+        }
+    }
+    Ok(())
+}
