@@ -160,6 +160,11 @@ fn selectors_inertia_armature_wildcards() {
     assert_eq!(m.parameters[0].name, "joint2_armature");
     assert_eq!(m.parameters[0].default, 0.0);
     let m = load(
+        "two_link.urdf",
+        &ModelOptions::new().with_symbolic(" link1.mass "),
+    );
+    assert_eq!(m.parameters[0].name, "link1_mass");
+    let m = load(
         "ur5_robot.urdf",
         &ModelOptions::new().with_symbolic("*.mass"),
     );

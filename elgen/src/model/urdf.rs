@@ -1258,9 +1258,10 @@ impl<'a> Reader<'a> {
             let (who, what) = if sel.trim() == "*" {
                 ("*", "*")
             } else {
-                sel.rsplit_once('.').ok_or_else(|| {
+                let (w, q) = sel.trim().rsplit_once('.').ok_or_else(|| {
                     serr("expected NAME.QUANTITY (mass, inertia, armature, *) or *".into())
-                })?
+                })?;
+                (w.trim(), q.trim())
             };
             let quantities: &[Quantity] = match what {
                 "mass" => &[Quantity::Mass],
