@@ -1531,3 +1531,25 @@ proptest! {
         let _ = Description::from_str(&t, std::path::Path::new("m.toml"));
     }
 }
+
+#[test]
+fn long_chain_loads() {
+    // a deep serial chain: the reader walks the tree without recursion
+    let n = 2000;
+    let mut s = String::from("<robot name=\"chain\"><link name=\"l0\"/>");
+    for i in 1..=n {
+        s += &link(&format!("l{i}"));
+        s += &joint(
+            &format!("j{i}"),
+            "revolute",
+            &format!("l{}", i - 1),
+            &format!("l{i}"),
+            r#"<origin xyz="0 0 0.1" rpy="0 1.5707963267948966 0"/><axis xyz="0 1 0"/>"#,
+        );
+    }
+    s += "</robot>";
+    let m = parse(&s).unwrap();
+    assert_eq!(m.dof(), n);
+    assert_eq!(m.bodies[n - 1].parent, Some(n - 2));
+    assert_eq!(m.bodies[5].origin.rotation[0][2], 1.0); // snapped
+}

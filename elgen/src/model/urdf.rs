@@ -106,9 +106,24 @@ struct RawJoint {
     mimic: Option<(String, f64, f64)>,
 }
 
-fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> Line {
-    let row = doc.text_pos_at(node.range().start).row;
-    Line(Some(row))
+/// Byte offsets of line starts, for O(log n) line numbers.
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn new(text: &str) -> Lines {
+        let mut v = vec![0];
+        v.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        Lines(v)
+    }
+
+    /// 1-based line of byte offset `pos`.
+    fn at(&self, pos: usize) -> Line {
+        Line(Some(self.0.partition_point(|&s| s <= pos) as u32))
+    }
+}
+
+fn line_of(lines: &Lines, node: roxmltree::Node) -> Line {
+    lines.at(node.range().start)
 }
 
 fn child_elem<'a, 'i>(
@@ -119,16 +134,16 @@ fn child_elem<'a, 'i>(
         .find(|c| c.is_element() && c.tag_name().name() == name)
 }
 
-struct Checker<'d, 'a> {
+struct Checker<'a> {
     file: &'a str,
-    doc: &'d roxmltree::Document<'a>,
+    lines: &'a Lines,
 }
 
-impl Checker<'_, '_> {
+impl Checker<'_> {
     fn bad(&self, node: roxmltree::Node, element: &str, attr: &str, msg: String) -> ModelError {
         ModelError::BadAttribute {
             file: self.file.to_string(),
-            line: line_of(self.doc, node),
+            line: line_of(self.lines, node),
             element: element.to_string(),
             attribute: attr.to_string(),
             message: msg,
@@ -206,6 +221,7 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
         allow_dtd: true,
         ..Default::default()
     };
+    let lines = Lines::new(xml);
     let doc = roxmltree::Document::parse_with_options(xml, popts).map_err(|e| ModelError::Xml {
         file: file.to_string(),
         line: Line(Some(e.pos().row)),
@@ -215,14 +231,17 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
     if root.tag_name().name() != "robot" {
         return Err(ModelError::Xml {
             file: file.to_string(),
-            line: line_of(&doc, root),
+            line: line_of(&lines, root),
             message: format!(
                 "the root element is <{}>, expected <robot>",
                 root.tag_name().name()
             ),
         });
     }
-    let ck = Checker { file, doc: &doc };
+    let ck = Checker {
+        file,
+        lines: &lines,
+    };
     let robot_name = root.attribute("name").unwrap_or("").to_string();
     let mut links = Vec::new();
     let mut joints = Vec::new();
@@ -248,13 +267,13 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
                             ck.required(inertia, &iel, a)?;
                             ck.number(inertia, &iel, a, false)?;
                         }
-                        Some(line_of(&doc, inn))
+                        Some(line_of(&lines, inn))
                     }
                     None => None,
                 };
                 links.push(RawLink {
                     name,
-                    line: line_of(&doc, node),
+                    line: line_of(&lines, node),
                     inertial,
                 });
             }
@@ -333,7 +352,7 @@ fn scan(xml: &str, file: &str) -> Result<(String, Vec<RawLink>, Vec<RawJoint>), 
                 };
                 joints.push(RawJoint {
                     name,
-                    line: line_of(&doc, node),
+                    line: line_of(&lines, node),
                     kind,
                     parent,
                     child,
@@ -364,6 +383,7 @@ fn locate_urdf_rs_error(xml: &str, file: &str, e: urdf_rs::UrdfError) -> ModelEr
         allow_dtd: true,
         ..Default::default()
     };
+    let lines = Lines::new(xml);
     let Ok(doc) = roxmltree::Document::parse_with_options(xml, popts) else {
         return generic;
     };
@@ -386,7 +406,7 @@ fn locate_urdf_rs_error(xml: &str, file: &str, e: urdf_rs::UrdfError) -> ModelEr
             let m = m.strip_prefix("custom: ").unwrap_or(&m);
             return ModelError::Xml {
                 file: file.to_string(),
-                line: line_of(&doc, node),
+                line: line_of(&lines, node),
                 message: format!("{tag} \"{}\": {m}", node.attribute("name").unwrap_or("")),
             };
         }
@@ -1388,26 +1408,30 @@ fn check_singular(
             }
         }
     }
-    for (ci, coord) in coordinates.iter().enumerate() {
-        let ok = bodies.iter().enumerate().any(|(b, body)| {
-            let k = match body.drive {
-                Drive::Coordinate(i) if i == ci => 1.0,
-                Drive::Mimic {
-                    coordinate,
-                    multiplier,
-                    ..
-                } if coordinate == ci => multiplier,
-                _ => 0.0,
-            };
-            if k == 0.0 {
-                return false;
-            }
-            let arm = body.armature.default_value(parameters) > 0.0;
-            match body.kind {
-                JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
-                JointKind::Prismatic => arm || has_mass[b],
-            }
-        });
+    let mut ok = vec![false; coordinates.len()];
+    for (b, body) in bodies.iter().enumerate() {
+        let (ci, k) = match body.drive {
+            Drive::Coordinate(i) => (i, 1.0),
+            Drive::Mimic {
+                coordinate,
+                multiplier,
+                ..
+            } => (coordinate, multiplier),
+            Drive::Locked(_) => continue,
+        };
+        if k == 0.0 {
+            continue;
+        }
+        let arm = body.armature.default_value(parameters) > 0.0;
+        let contributes = match body.kind {
+            JointKind::Revolute => arm || has_rot[b] || (has_mass[b] && !on_axis[b]),
+            JointKind::Prismatic => arm || has_mass[b],
+        };
+        if let Some(o) = ok.get_mut(ci) {
+            *o |= contributes;
+        }
+    }
+    for (coord, &ok) in coordinates.iter().zip(&ok) {
         if !ok {
             let b = coord.body;
             let reason = match bodies.get(b).map(|x| x.kind) {
