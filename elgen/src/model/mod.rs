@@ -1,6 +1,11 @@
 //! The multibody model: a fixed-base kinematic tree of rigid bodies, read from a URDF
 //! (see [`urdf`]) or built directly.
 //!
+//! Reading: [`urdf::load`] / [`urdf::from_str`] with [`ModelOptions`] (gravity, armature,
+//! symbolic parameters, mimic mode, locked joints, snapping); errors are [`ModelError`].
+//! The TOML description and the automatic `*.elgen.toml` sidecar are in
+//! [`crate::description`].
+//!
 //! Conventions (those of URDF and Pinocchio):
 //! - Every moving joint creates one [`Body`]; bodies are stored in topological order
 //!   (a body's parent has a smaller index; `None` is the fixed base).
@@ -98,7 +103,7 @@ pub struct Inertial {
     /// Placement of the inertial frame (URDF `<inertial><origin>`, combined with any fixed
     /// joints lumped on the way) in the body frame.
     pub pose: Pose,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: Value,
     /// Rotational inertia about the centre of mass in the inertial frame's axes:
     /// `[ixx, ixy, ixz, iyy, iyz, izz]` [kg m²].
