@@ -20,6 +20,7 @@ pub mod barrier;
 pub mod control;
 pub mod dynamics;
 pub mod filter;
+pub mod math;
 pub mod metrics;
 pub mod nftsm;
 pub mod ntsm;

@@ -13,6 +13,8 @@ use crate::sym::{Graph, Id, Leaf, Node};
 pub struct Inputs {
     /// Field names of the runtime parameters, by parameter index.
     pub params: Vec<String>,
+    /// Path of the runtime crate (for `math::sin_cos`).
+    pub runtime: TokenStream,
 }
 
 /// A float literal (`f64::NAN` and friends for non-finite values, parenthesized when
@@ -92,7 +94,8 @@ impl<'a> FnEmitter<'a> {
                             let iu = Literal::usize_unsuffixed(i as usize);
                             if both {
                                 let c = leaf_ident(Leaf::CosQ(i));
-                                stmts.extend(quote!(let (#s, #c) = q[#iu].sin_cos();));
+                                let rt = &self.inputs.runtime;
+                                stmts.extend(quote!(let (#s, #c) = #rt::math::sin_cos(q[#iu]);));
                             } else {
                                 stmts.extend(quote!(let #s = q[#iu].sin();));
                             }

@@ -4,7 +4,7 @@
 //!
 //! Each function is straight-line code: one `let` per live node in topological order
 //! (so every shared subexpression is computed once), `sin`/`cos` of each coordinate once
-//! (`sin_cos` when both are needed), constants as literals, symmetric entries of `M`
+//! (`elgen_runtime::math::sin_cos`, one argument reduction, when both are needed), constants as literals, symmetric entries of `M`
 //! computed once. No allocation, no panics, no `unsafe`. The output is formatted with
 //! prettyplease and is byte-identical for the same input.
 
@@ -102,6 +102,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
     let na = quote!(#rt::nalgebra);
     let inputs = Inputs {
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
+        runtime: quote!(#rt),
     };
     let emit = |roots: &[crate::sym::Id], args: &[&str]| {
         FnEmitter::new(&sd.graph, &inputs).emit(roots, args)
