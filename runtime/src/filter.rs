@@ -432,9 +432,8 @@ impl<const N: usize> SafetyFilter<N> {
                 max_slack,
             }
         };
-        if !tau_nominal.iter().all(|x| x.is_finite()) || !rho.is_finite() {
-            return fallback(self);
-        }
+        // Checked after the barriers are evaluated, so that the report is current.
+        let bad_input = !tau_nominal.iter().all(|x| x.is_finite()) || !rho.is_finite();
         let rho = if self.settings.robust {
             rho.max(0.0)
         } else {
@@ -484,7 +483,7 @@ impl<const N: usize> SafetyFilter<N> {
                 slack: 0.0,
             };
         }
-        if !all_ok {
+        if !all_ok || bad_input {
             return fallback(self);
         }
         let within_limits = limits.is_none() || clamp(tau_nominal) == *tau_nominal;
