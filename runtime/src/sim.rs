@@ -1,6 +1,24 @@
 //! Closed-loop simulation: a plant with the true parameters plus a disturbance, a
 //! controller sampled at its own rate with zero-order hold, fixed-step RK4 or adaptive
 //! Dormand–Prince 5(4) integration, and a log of every control tick.
+//!
+//! ```
+//! use elgen_runtime::reference::two_link::TwoLink;
+//! use elgen_runtime::{simulate, Filtered, Integrator, Nftsm, NftsmGains, ReferenceSample, SimConfig, Vector};
+//!
+//! let plant = TwoLink::paper_true();
+//! let mut ctrl = Filtered::unfiltered(Nftsm::new(TwoLink::paper_nominal(), NftsmGains::paper()).unwrap());
+//! let hold = |_t: f64| ReferenceSample::at_rest(Vector::<2>::new(0.5, 0.2));
+//! let cfg = SimConfig {
+//!     duration: 0.1,
+//!     control_period: 1e-4,
+//!     integrator: Integrator::Rk4 { dt: 1e-4 },
+//!     q0: Vector::zeros(),
+//!     qd0: Vector::zeros(),
+//! };
+//! let log = simulate(&plant, &hold, &mut ctrl, |_, _, _| Vector::zeros(), &cfg).unwrap();
+//! assert_eq!(log.len(), 1001);
+//! ```
 
 use crate::control::{ControlError, ReferenceSample, TrackingController};
 use crate::dynamics::{Dynamics, DynamicsError, Vector};
