@@ -12,8 +12,8 @@
 //! [`crate::model::Drive`]: `M = Kᵀ M_joint K`, `τ = Kᵀ τ_joint`.
 
 pub mod numeric;
-pub mod symbolic;
 pub mod spatial;
+pub mod symbolic;
 
 use crate::model::{Drive, JointKind, Model, Value};
 use crate::scalar::Scalar;
