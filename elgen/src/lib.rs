@@ -12,10 +12,12 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod barrier;
 pub mod config;
 pub mod derive;
 pub mod description;
 pub mod emit;
+pub mod expr;
 pub mod model;
 pub mod scalar;
 pub mod sym;

@@ -1,0 +1,399 @@
+//! From an [`Expr`] to a [`Sym`] of a model's expression graph.
+
+use super::{parse, ErrorKind, Expr, ExprError, Warning};
+use crate::derive::frame_poses;
+use crate::model::Model;
+use crate::scalar::Scalar;
+use crate::sym::{Sym, SymContext};
+use std::cell::RefCell;
+
+/// The functions of the language: elementary ones of one argument, then the
+/// forward-kinematics quantities.
+pub const FUNCTIONS: [&str; 10] = [
+    "sin", "cos", "tan", "exp", "ln", "sqrt", "x", "y", "z", "dist",
+];
+
+/// The names and frames of one model, bound to leaves of one expression graph.
+///
+/// The frame origins are computed once (forward kinematics over [`Sym`] with the
+/// coordinates as leaves), so every expression built in this scope shares them, and with
+/// them the trigonometry of the joints.
+///
+/// ```
+/// use elgen::expr::Scope;
+/// use elgen::model::{urdf, options::ModelOptions};
+/// use elgen::sym::Env;
+///
+/// let xml = r#"<robot name="pendulum">
+///   <link name="base"/>
+///   <joint name="j" type="continuous">
+///     <parent link="base"/><child link="bob"/><axis xyz="0 1 0"/>
+///   </joint>
+///   <link name="bob"><inertial><origin xyz="0 0 -1"/><mass value="2"/>
+///     <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+/// </robot>"#;
+/// let model = urdf::from_str(xml, "pendulum.urdf", &ModelOptions::default()).unwrap();
+/// let scope = Scope::new(&model);
+/// let b = scope.parse("2 * sin(q1) + x(bob) + j^2").unwrap();
+/// assert!(b.warnings.is_empty());
+/// let v = scope.context().eval(&[b.value], &Env { q: &[0.5], ..Env::default() });
+/// assert!((v[0] - (2.0 * 0.5f64.sin() + 0.0 + 0.25)).abs() < 1e-15);
+/// let err = scope.parse("x(hand)").unwrap_err();
+/// assert_eq!(err.kind.to_string(), "unknown frame `hand`; valid frames: base, bob");
+/// ```
+pub struct Scope<'m> {
+    model: &'m Model,
+    ctx: SymContext,
+    q: Vec<Sym>,
+    /// Origin of each frame in the base frame, computed on first use.
+    origins: RefCell<Option<Vec<[Sym; 3]>>>,
+}
+
+/// A built expression and the warnings about it.
+#[derive(Debug, Clone)]
+pub struct Built {
+    /// The value, in the scope's graph.
+    pub value: Sym,
+    /// Uses that are undefined or not differentiable at some states, with reasons.
+    pub warnings: Vec<Warning>,
+}
+
+impl<'m> Scope<'m> {
+    /// A scope over a new simplifying graph.
+    pub fn new(model: &'m Model) -> Self {
+        Scope::with_context(model, SymContext::new())
+    }
+
+    /// A scope over the graph of `ctx` (e.g. one already holding the dynamics).
+    pub fn with_context(model: &'m Model, ctx: SymContext) -> Self {
+        let q = (0..model.dof()).map(|i| ctx.q(i)).collect();
+        Scope {
+            model,
+            ctx,
+            q,
+            origins: RefCell::new(None),
+        }
+    }
+
+    /// The graph's context.
+    pub fn context(&self) -> &SymContext {
+        &self.ctx
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        self.model
+    }
+
+    /// Parse and build `src`.
+    pub fn parse(&self, src: &str) -> Result<Built, ExprError> {
+        self.build(&parse(src)?)
+    }
+
+    /// Build `e` into the scope's graph.
+    pub fn build(&self, e: &Expr) -> Result<Built, ExprError> {
+        let mut warnings = Vec::new();
+        let value = self.node(e, &mut warnings)?;
+        Ok(Built { value, warnings })
+    }
+
+    /// The names an expression may use, ranges abbreviated (`q1..q7`).
+    pub fn valid_names(&self) -> Vec<String> {
+        let n = self.model.dof();
+        let mut v = Vec::new();
+        match n {
+            0 => {}
+            1 => v.extend(["q1".into(), "qd1 (or qdot1)".into(), "qdd1".into()]),
+            _ => v.extend([
+                format!("q1..q{n}"),
+                format!("qd1..qd{n} (or qdot1..qdot{n})"),
+                format!("qdd1..qdd{n}"),
+            ]),
+        }
+        v.extend(self.model.coordinates.iter().map(|c| c.name.clone()));
+        v.extend(self.model.parameters.iter().map(|p| p.name.clone()));
+        v.push("pi".into());
+        v
+    }
+
+    fn frame_names(&self) -> Vec<String> {
+        self.model.frames.iter().map(|f| f.name.clone()).collect()
+    }
+
+    fn origin(&self, frame: usize) -> [Sym; 3] {
+        let mut o = self.origins.borrow_mut();
+        let all = o.get_or_insert_with(|| {
+            frame_poses(self.model, &self.q)
+                .into_iter()
+                .map(|(_, p)| p.0)
+                .collect()
+        });
+        all[frame].clone()
+    }
+
+    /// The leaf a name stands for.
+    fn name(&self, name: &str, column: usize) -> Result<Sym, ExprError> {
+        let n = self.model.dof();
+        if name == "pi" {
+            return Ok(Sym::Const(std::f64::consts::PI));
+        }
+        // q3, qd3, qdot3, qdd3 (1-based)
+        let indexed = [("qdot", 1u8), ("qdd", 2), ("qd", 1), ("q", 0)];
+        for (prefix, order) in indexed {
+            if let Some(digits) = name.strip_prefix(prefix) {
+                if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+                    if let Ok(i) = digits.parse::<usize>() {
+                        if (1..=n).contains(&i) && !digits.starts_with('0') {
+                            return Ok(match order {
+                                0 => self.ctx.q(i - 1),
+                                1 => self.ctx.qd(i - 1),
+                                _ => self.ctx.qdd(i - 1),
+                            });
+                        }
+                    }
+                    break;
+                }
+            }
+        }
+        if let Some(i) = self.model.coordinates.iter().position(|c| c.name == name) {
+            return Ok(self.ctx.q(i));
+        }
+        if let Some(i) = self.model.parameters.iter().position(|p| p.name == name) {
+            return Ok(self.ctx.param(i));
+        }
+        if FUNCTIONS.contains(&name) {
+            return Err(ExprError::new(
+                column,
+                ErrorKind::Misused {
+                    name: name.into(),
+                    what: format!("function: call it as `{name}(…)`"),
+                },
+            ));
+        }
+        Err(ExprError::new(
+            column,
+            ErrorKind::UnknownName {
+                name: name.into(),
+                valid: self.valid_names(),
+            },
+        ))
+    }
+
+    fn frame_arg(&self, function: &str, index: usize, e: &Expr) -> Result<usize, ExprError> {
+        match e {
+            Expr::Name { name, column } => self.model.frame_index(name).ok_or_else(|| {
+                ExprError::new(
+                    *column,
+                    ErrorKind::UnknownFrame {
+                        name: name.clone(),
+                        valid: self.frame_names(),
+                    },
+                )
+            }),
+            other => Err(ExprError::new(
+                other.column(),
+                ErrorKind::NotAFrame {
+                    function: function.into(),
+                    index,
+                    found: other.to_string(),
+                },
+            )),
+        }
+    }
+
+    fn node(&self, e: &Expr, w: &mut Vec<Warning>) -> Result<Sym, ExprError> {
+        let v = match e {
+            Expr::Num { value, .. } => Sym::Const(*value),
+            Expr::Name { name, column } => self.name(name, *column)?,
+            Expr::Neg { operand, .. } => -self.node(operand, w)?,
+            Expr::Binary {
+                op,
+                lhs,
+                rhs,
+                column,
+            } => {
+                let a = self.node(lhs, w)?;
+                let b = self.node(rhs, w)?;
+                match op {
+                    super::BinOp::Add => a + b,
+                    super::BinOp::Sub => a - b,
+                    super::BinOp::Mul => a * b,
+                    super::BinOp::Div => {
+                        if b.as_const().is_none() {
+                            w.push(Warning {
+                                column: *column,
+                                message: format!("division by `{rhs}`: undefined where it is zero"),
+                            });
+                        }
+                        a / b
+                    }
+                    super::BinOp::Pow => self.pow(a, b, lhs, *column, w),
+                }
+            }
+            Expr::Call { name, args, column } => self.call(name, args, *column, w)?,
+        };
+        if let Some(c) = v.as_const() {
+            if !c.is_finite() {
+                return Err(ExprError::new(e.column(), ErrorKind::NonFinite(c)));
+            }
+        }
+        Ok(v)
+    }
+
+    fn pow(&self, a: Sym, b: Sym, base: &Expr, column: usize, w: &mut Vec<Warning>) -> Sym {
+        if let (Some(x), Some(y)) = (a.as_const(), b.as_const()) {
+            return Sym::Const(x.powf(y));
+        }
+        let mut warn = |m: String| w.push(Warning { column, message: m });
+        if let Some(y) = b.as_const() {
+            if y.fract() == 0.0 && y.abs() <= i32::MAX as f64 {
+                let n = y as i32;
+                if n < 0 {
+                    warn(format!(
+                        "negative power of `{base}`: undefined where it is zero"
+                    ));
+                }
+                return a.powi(n);
+            }
+            let twice = 2.0 * y;
+            if twice.fract() == 0.0 && y > 0.0 && y <= i32::MAX as f64 {
+                // a^(n + 1/2) = sqrt(a) a^n
+                warn(format!(
+                    "fractional power of `{base}`: undefined where it is negative, \
+                     not differentiable where it is zero"
+                ));
+                let n = y.floor() as i32;
+                return a.sqrt() * a.powi(n);
+            }
+            warn(format!(
+                "power {y} of `{base}` is computed as exp({y}·ln(…)): undefined where the base \
+                 is not positive"
+            ));
+            return (b * a.ln()).exp();
+        }
+        match a.as_const() {
+            Some(x) if x > 0.0 => (b * Sym::Const(x.ln())).exp(),
+            _ => {
+                warn(format!(
+                    "variable exponent: `{base}`^… is computed as exp(…·ln({base})), undefined \
+                     where the base is not positive"
+                ));
+                (b * a.ln()).exp()
+            }
+        }
+    }
+
+    fn call(
+        &self,
+        name: &str,
+        args: &[Expr],
+        column: usize,
+        w: &mut Vec<Warning>,
+    ) -> Result<Sym, ExprError> {
+        let arity = |expected: usize| -> Result<(), ExprError> {
+            if args.len() == expected {
+                Ok(())
+            } else {
+                Err(ExprError::new(
+                    column,
+                    ErrorKind::Arity {
+                        function: name.into(),
+                        expected,
+                        found: args.len(),
+                    },
+                ))
+            }
+        };
+        match name {
+            "x" | "y" | "z" => {
+                arity(1)?;
+                let f = self.frame_arg(name, 1, &args[0])?;
+                let k = match name {
+                    "x" => 0,
+                    "y" => 1,
+                    _ => 2,
+                };
+                Ok(self.origin(f)[k].clone())
+            }
+            "dist" => {
+                arity(2)?;
+                let fa = self.frame_arg(name, 1, &args[0])?;
+                let fb = self.frame_arg(name, 2, &args[1])?;
+                let (pa, pb) = (self.origin(fa), self.origin(fb));
+                let mut s = Sym::Const(0.0);
+                for k in 0..3 {
+                    let d = pa[k].clone() - pb[k].clone();
+                    s = s + d.clone() * d;
+                }
+                if s.as_const().is_none() {
+                    w.push(Warning {
+                        column,
+                        message: format!(
+                            "dist({}, {}) is not differentiable where the two frames' origins \
+                             coincide",
+                            args[0], args[1]
+                        ),
+                    });
+                }
+                Ok(s.sqrt())
+            }
+            "sin" | "cos" | "tan" | "exp" | "ln" | "sqrt" => {
+                arity(1)?;
+                let a = self.node(&args[0], w)?;
+                let varying = a.as_const().is_none();
+                let mut warn = |m: String| {
+                    if varying {
+                        w.push(Warning { column, message: m })
+                    }
+                };
+                Ok(match name {
+                    "sin" => a.sin(),
+                    "cos" => a.cos(),
+                    "tan" => {
+                        warn(format!(
+                            "tan({}) is undefined where its argument is π/2 + kπ",
+                            args[0]
+                        ));
+                        a.tan()
+                    }
+                    "exp" => a.exp(),
+                    "ln" => {
+                        warn(format!(
+                            "ln({}) is undefined where its argument is not positive",
+                            args[0]
+                        ));
+                        a.ln()
+                    }
+                    _ => {
+                        warn(format!(
+                            "sqrt({}) is undefined where its argument is negative and not \
+                             differentiable where it is zero",
+                            args[0]
+                        ));
+                        a.sqrt()
+                    }
+                })
+            }
+            _ => {
+                if self.model.frame_index(name).is_some() || self.name(name, column).is_ok() {
+                    return Err(ExprError::new(
+                        column,
+                        ErrorKind::Misused {
+                            name: name.into(),
+                            what: "name, not a function (for a frame's origin write x(…), \
+                                   y(…), z(…))"
+                                .into(),
+                        },
+                    ));
+                }
+                Err(ExprError::new(
+                    column,
+                    ErrorKind::UnknownFunction {
+                        name: name.into(),
+                        valid: FUNCTIONS.iter().map(|s| s.to_string()).collect(),
+                    },
+                ))
+            }
+        }
+    }
+}
