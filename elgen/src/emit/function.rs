@@ -41,12 +41,24 @@ pub fn lit(c: f64) -> TokenStream {
 pub struct FnEmitter<'a> {
     graph: &'a Graph,
     inputs: &'a Inputs,
+    params_base: TokenStream,
 }
 
 impl<'a> FnEmitter<'a> {
     /// An emitter over `graph`.
     pub fn new(graph: &'a Graph, inputs: &'a Inputs) -> Self {
-        FnEmitter { graph, inputs }
+        FnEmitter {
+            graph,
+            inputs,
+            params_base: quote!(self),
+        }
+    }
+
+    /// Read the runtime parameters as fields of `base` (e.g. `self.model`) instead of
+    /// `self`.
+    pub fn with_params_base(mut self, base: TokenStream) -> Self {
+        self.params_base = base;
+        self
     }
 
     /// The statements computing `roots` and, for each root, the expression holding its
@@ -85,7 +97,8 @@ impl<'a> FnEmitter<'a> {
                         }
                         Leaf::Param(i) => {
                             let field = format_ident!("{}", self.inputs.params[i as usize]);
-                            stmts.extend(quote!(let #name = self.#field;));
+                            let base = &self.params_base;
+                            stmts.extend(quote!(let #name = #base.#field;));
                         }
                         Leaf::SinQ(i) => {
                             used_args.insert("q");

@@ -8,6 +8,7 @@
 //! computed once. No allocation, no panics, no `unsafe`. The output is formatted with
 //! prettyplease and is byte-identical for the same input.
 
+pub mod barrier;
 pub mod controller_crate;
 mod function;
 

@@ -1,0 +1,152 @@
+//! Rust code for barriers: one struct per [`DerivedBarrier`] implementing
+//! `elgen_runtime::Barrier<N>`.
+//!
+//! The struct wraps the generated model type (`pub struct WallBarrier { pub model:
+//! TwoLink }`) and reads the runtime parameters as `self.model.<param>`, so a barrier
+//! always sees the same parameter values as the model it was built with. The code names
+//! the model type unqualified: emit it into the module that holds the dynamics (or one
+//! that imports the type). `terms` is straight-line code like the dynamics: `sin`/`cos`
+//! of each joint once, every shared subexpression (the forward kinematics) once.
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+
+use super::function::{lit, FnEmitter, Inputs};
+use super::{header, type_name_for, EmitOptions};
+use crate::barrier::{BarrierRoots, DerivedBarrier, RelativeDegree, SymbolicBarriers};
+use crate::model::Model;
+
+/// The generated type of a barrier: `wall` → `WallBarrier`, `tip_wall` →
+/// `TipWallBarrier`.
+pub fn barrier_type_name(name: &str) -> String {
+    format!("{}Barrier", type_name_for(name))
+}
+
+/// Emit the barriers of `sb` as formatted Rust source (header included). `opts` gives the
+/// model's type name (or derives it from the model name) and the runtime path.
+pub fn emit_barriers(model: &Model, sb: &SymbolicBarriers, opts: &EmitOptions) -> String {
+    let tokens = barrier_tokens(model, sb, opts);
+    let file: syn::File = syn::parse2(tokens).expect("emitted barrier tokens form a Rust file");
+    let mut out = header(opts);
+    out.push_str(&prettyplease::unparse(&file));
+    out
+}
+
+/// The tokens of every barrier of `sb` (unformatted).
+pub fn barrier_tokens(model: &Model, sb: &SymbolicBarriers, opts: &EmitOptions) -> TokenStream {
+    let rt: syn::Path = syn::parse_str(&opts.runtime_path).expect("runtime path is a Rust path");
+    let model_ty = format_ident!(
+        "{}",
+        opts.type_name
+            .clone()
+            .unwrap_or_else(|| type_name_for(&model.name))
+    );
+    let inputs = Inputs {
+        params: model.parameters.iter().map(|p| p.name.clone()).collect(),
+        runtime: quote!(#rt),
+    };
+    let mut out = TokenStream::new();
+    for b in &sb.barriers {
+        out.extend(one(sb, b, &inputs, &rt, &model_ty));
+    }
+    out
+}
+
+fn one(
+    sb: &SymbolicBarriers,
+    b: &DerivedBarrier,
+    inputs: &Inputs,
+    rt: &syn::Path,
+    model_ty: &proc_macro2::Ident,
+) -> TokenStream {
+    let n = sb.dof;
+    let n_lit = Literal::usize_unsuffixed(n);
+    let na = quote!(#rt::nalgebra);
+    let vec_n = quote!(#rt::Vector<#n_lit>);
+    let ty = format_ident!("{}", barrier_type_name(&b.spec.name));
+    let name = b.spec.name.as_str();
+    let expr = b.spec.expr.as_str();
+    let (k0, k1) = (lit(b.spec.k0), lit(b.spec.k1));
+    let roots = b.roots.all();
+    let (body, vals) = FnEmitter::new(&sb.graph, inputs)
+        .with_params_base(quote!(self.model))
+        .emit(&roots, &["q", "qd"]);
+    let h = &vals[0];
+    let (degree, terms, degree_doc) = match &b.roots {
+        BarrierRoots::Position { .. } => {
+            let grad = &vals[1..=n];
+            let curv = &vals[n + 1];
+            (
+                quote!(#rt::RelativeDegree::Two),
+                quote!(#rt::BarrierTerms::Position {
+                    h: #h,
+                    gradient: #na::SVector::<f64, #n_lit>::from([#(#grad),*]),
+                    curvature: #curv,
+                }),
+                "2: `terms` gives h, ∇_q h and q̇ᵀ ∇²h q̇",
+            )
+        }
+        BarrierRoots::Velocity { .. } => {
+            let dq = &vals[1..=n];
+            let dqd = &vals[n + 1..=2 * n];
+            (
+                quote!(#rt::RelativeDegree::One),
+                quote!(#rt::BarrierTerms::Velocity {
+                    h: #h,
+                    dh_dq: #na::SVector::<f64, #n_lit>::from([#(#dq),*]),
+                    dh_dqd: #na::SVector::<f64, #n_lit>::from([#(#dqd),*]),
+                }),
+                "1: `terms` gives h, ∂h/∂q and ∂h/∂q̇",
+            )
+        }
+    };
+    debug_assert_eq!(
+        b.relative_degree == RelativeDegree::Two,
+        matches!(b.roots, BarrierRoots::Position { .. })
+    );
+    let mut doc = format!(
+        "Barrier `{name}`: `h = {expr}`, safe set `h ≥ 0`; relative degree {degree_doc}; \
+         gains `K = [{}, {}]`.",
+        b.spec.k0, b.spec.k1
+    );
+    for w in &b.warnings {
+        doc.push_str(&format!("\n\nWarning ({w})."));
+    }
+    quote! {
+        #[doc = #doc]
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        pub struct #ty {
+            /// The model whose runtime parameters the barrier reads.
+            pub model: #model_ty,
+        }
+
+        impl #ty {
+            /// The barrier's name.
+            pub const NAME: &'static str = #name;
+            /// `h` as written in the description.
+            pub const EXPRESSION: &'static str = #expr;
+            /// `k0` of the ECBF gains from the description.
+            pub const K0: f64 = #k0;
+            /// `k1` of the ECBF gains from the description (unused for relative degree 1).
+            pub const K1: f64 = #k1;
+            /// The barrier over `model`'s parameter values.
+            pub fn new(model: #model_ty) -> Self {
+                Self { model }
+            }
+        }
+
+        #[allow(clippy::all, clippy::pedantic, unused_parens)]
+        impl #rt::Barrier<#n_lit> for #ty {
+            fn name(&self) -> &str {
+                Self::NAME
+            }
+            fn relative_degree(&self) -> #rt::RelativeDegree {
+                #degree
+            }
+            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::BarrierTerms<#n_lit> {
+                #body
+                #terms
+            }
+        }
+    }
+}

@@ -1,0 +1,486 @@
+//! Barriers from the expression language: h, ∇h and the curvature term from the graph
+//! against independent closed forms / numeric forward kinematics and central finite
+//! differences; relative-degree detection and errors; emitted code parsed by syn and
+//! compiled and run in a scratch crate.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use elgen::barrier::{
+    derive_barriers, BarrierError, BarrierRoots, BarrierSpec, RelativeDegree, SymbolicBarriers,
+};
+use elgen::derive::frame_poses;
+use elgen::emit::barrier::{barrier_tokens, barrier_type_name, emit_barriers};
+use elgen::emit::EmitOptions;
+use elgen::model::options::ModelOptions;
+use elgen::model::Model;
+use elgen::sym::Env;
+
+fn robots() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots")
+}
+
+fn load(name: &str) -> Model {
+    elgen::load_model(&robots().join(name), &ModelOptions::default())
+        .unwrap()
+        .0
+}
+
+/// Deterministic pseudo-random states in [-lim, lim].
+fn states(n: usize, count: usize, lim: f64, seed: u64) -> Vec<Vec<f64>> {
+    let mut s = seed;
+    let mut next = move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    (0..count)
+        .map(|_| (0..n).map(|_| lim * next()).collect())
+        .collect()
+}
+
+/// Graph values of one position barrier: (h, ∇h, q̇ᵀ∇²h q̇).
+fn position_terms(
+    sb: &SymbolicBarriers,
+    k: usize,
+    q: &[f64],
+    qd: &[f64],
+    p: &[f64],
+) -> (f64, Vec<f64>, f64) {
+    let b = &sb.barriers[k];
+    let BarrierRoots::Position {
+        h,
+        gradient,
+        curvature,
+    } = &b.roots
+    else {
+        panic!("{} is not a position barrier", b.spec.name)
+    };
+    let env = Env {
+        q,
+        qd,
+        params: p,
+        ..Env::default()
+    };
+    let mut roots = vec![*h, *curvature];
+    roots.extend(gradient);
+    let v = sb.graph.eval(&roots, &env);
+    (v[0], v[2..].to_vec(), v[1])
+}
+
+/// Check a position barrier against an independent `h_ref`:
+/// - h to 1e-12 (both are a few dozen flops of O(1) values);
+/// - ∇h against central differences of `h_ref` with step ε = 1e-6: truncation
+///   ε²/6 |h'''| ≈ 2e-13, round-off ≈ 1e-16/ε = 1e-10, so tolerance 1e-8;
+/// - q̇ᵀ∇²h q̇ against the second difference of `h_ref` along q̇,
+///   (h(q + εq̇) − 2h(q) + h(q − εq̇))/ε² with ε = 1e-4: truncation ε²/12 |h''''| |q̇|⁴
+///   ≈ 1e-9, round-off ≈ 4·1e-16/ε² = 4e-8, so tolerance 1e-6 · max(1, |q̇|²).
+fn check_position(
+    model: &Model,
+    sb: &SymbolicBarriers,
+    k: usize,
+    h_ref: &dyn Fn(&[f64]) -> f64,
+    lim: f64,
+) {
+    let n = model.dof();
+    let p = model.default_parameters();
+    assert_eq!(sb.barriers[k].relative_degree, RelativeDegree::Two);
+    for (q, qd) in
+        states(n, 25, lim, 1 + k as u64)
+            .into_iter()
+            .zip(states(n, 25, 2.0, 99 + k as u64))
+    {
+        let (h, grad, curv) = position_terms(sb, k, &q, &qd, &p);
+        let name = &sb.barriers[k].spec.name;
+        assert!((h - h_ref(&q)).abs() < 1e-12, "{name}: h at {q:?}");
+        let eps = 1e-6;
+        for i in 0..n {
+            let (mut a, mut b) = (q.clone(), q.clone());
+            a[i] += eps;
+            b[i] -= eps;
+            let fd = (h_ref(&a) - h_ref(&b)) / (2.0 * eps);
+            assert!(
+                (grad[i] - fd).abs() < 1e-8,
+                "{name}: ∂h/∂q{} = {} vs fd {fd} at {q:?}",
+                i + 1,
+                grad[i]
+            );
+        }
+        let eps = 1e-4;
+        let along = |t: f64| -> Vec<f64> { q.iter().zip(&qd).map(|(x, v)| x + t * v).collect() };
+        let fd2 = (h_ref(&along(eps)) - 2.0 * h_ref(&q) + h_ref(&along(-eps))) / (eps * eps);
+        let qd2: f64 = qd.iter().map(|v| v * v).sum();
+        assert!(
+            (curv - fd2).abs() < 1e-6 * qd2.max(1.0),
+            "{name}: curvature {curv} vs fd {fd2} at q = {q:?}, qd = {qd:?}"
+        );
+    }
+}
+
+fn paper_specs() -> Vec<BarrierSpec> {
+    vec![
+        BarrierSpec::new("joint_box", "1 - (q1/1)^4 - (q2/2)^4"),
+        BarrierSpec::new("printed_wall", "1.5 - 1.0*sin(q1) - 0.8*sin(q2)"),
+        BarrierSpec::new("wall", "1.5 - z(tip)"),
+    ]
+}
+
+#[test]
+fn two_link_paper_barriers_against_closed_forms_and_finite_differences() {
+    let model = load("two_link.urdf");
+    let sb = derive_barriers(&model, &paper_specs()).unwrap();
+    assert!(sb.barriers.iter().all(|b| b.warnings.is_empty()));
+    let joint_box = |q: &[f64]| 1.0 - q[0].powi(4) - (q[1] / 2.0).powi(4);
+    let printed = |q: &[f64]| 1.5 - q[0].sin() - 0.8 * q[1].sin();
+    // tip height r1 sin q1 + r2 sin(q1 + q2) (axes along −y: positive angles lift)
+    let tip = |q: &[f64]| 1.5 - (q[0].sin() + 0.8 * (q[0] + q[1]).sin());
+    check_position(&model, &sb, 0, &joint_box, 1.5);
+    check_position(&model, &sb, 1, &printed, 3.0);
+    check_position(&model, &sb, 2, &tip, 3.0);
+
+    // The joint box equals the runtime's hand-written JointBox formulas exactly in form:
+    // ∇h_i = −4 u³/p, curvature = −Σ 12 u²/p² q̇_i².
+    let (q, qd) = ([0.4, -1.1], [0.7, -1.3]);
+    let (_, grad, curv) = position_terms(&sb, 0, &q, &qd, &model.default_parameters());
+    let hw = [1.0, 2.0];
+    for i in 0..2 {
+        let u: f64 = q[i] / hw[i];
+        assert!((grad[i] + 4.0 * u.powi(3) / hw[i]).abs() < 1e-14);
+    }
+    let c: f64 = (0..2)
+        .map(|i| -12.0 * (q[i] / hw[i]).powi(2) / (hw[i] * hw[i]) * qd[i] * qd[i])
+        .sum();
+    assert!((curv - c).abs() < 1e-13);
+
+    // The printed wall is not the tip height: at q = (π/2, −π/2) (upper arm vertical,
+    // forearm horizontal) it says 1.3 m of clearance, the tip has 0.5 m.
+    let qs = [std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2];
+    assert!((printed(&qs) - tip(&qs)).abs() > 0.5);
+}
+
+#[test]
+fn panda_fk_barriers_against_numeric_forward_kinematics() {
+    let model = load("panda.urdf");
+    let hand = model.frame_index("panda_hand").expect("panda_hand frame");
+    let specs = [
+        BarrierSpec::new("table", "z(panda_hand) - 0.1"),
+        BarrierSpec::new(
+            "sphere",
+            "0.85^2 - (x(panda_hand)^2 + y(panda_hand)^2 + z(panda_hand)^2)",
+        ),
+        BarrierSpec::new("reach", "0.85 - dist(panda_hand, panda_link0)"),
+    ];
+    let sb = derive_barriers(&model, &specs).unwrap();
+    let origin = |q: &[f64]| frame_poses::<f64>(&model, q)[hand].1 .0;
+    let table = |q: &[f64]| origin(q)[2] - 0.1;
+    let sphere = |q: &[f64]| {
+        let p = origin(q);
+        0.85 * 0.85 - (p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    };
+    let base = model.frame_index("panda_link0").unwrap();
+    let reach = |q: &[f64]| {
+        let (a, b) = (origin(q), frame_poses::<f64>(&model, q)[base].1 .0);
+        0.85 - ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    check_position(&model, &sb, 0, &table, 1.5);
+    check_position(&model, &sb, 1, &sphere, 1.5);
+    check_position(&model, &sb, 2, &reach, 1.5);
+    // dist is flagged: not differentiable where the origins coincide
+    assert!(sb.barriers[0].warnings.is_empty() && sb.barriers[1].warnings.is_empty());
+    let w = &sb.barriers[2].warnings;
+    assert_eq!(w.len(), 1);
+    assert!(w[0].message.contains("not differentiable"), "{}", w[0]);
+    assert_eq!(w[0].column, 8);
+}
+
+#[test]
+fn velocity_barriers_have_relative_degree_one() {
+    let model = load("two_link.urdf");
+    let spec = BarrierSpec::new("brake", "1 - q1^2 - 0.1*qd1^2 - q2*qdot2");
+    let sb = derive_barriers(&model, &[spec]).unwrap();
+    let b = &sb.barriers[0];
+    assert_eq!(b.relative_degree, RelativeDegree::One);
+    let BarrierRoots::Velocity { h, dh_dq, dh_dqd } = &b.roots else {
+        panic!("velocity roots")
+    };
+    let f = |q: &[f64], v: &[f64]| 1.0 - q[0] * q[0] - 0.1 * v[0] * v[0] - q[1] * v[1];
+    let p = model.default_parameters();
+    let eps = 1e-6;
+    for (q, qd) in states(2, 10, 2.0, 5).into_iter().zip(states(2, 10, 2.0, 6)) {
+        let env = Env {
+            q: &q,
+            qd: &qd,
+            params: &p,
+            ..Env::default()
+        };
+        let mut roots = vec![*h];
+        roots.extend(dh_dq);
+        roots.extend(dh_dqd);
+        let v = sb.graph.eval(&roots, &env);
+        assert!((v[0] - f(&q, &qd)).abs() < 1e-13);
+        for i in 0..2 {
+            let (mut a, mut c) = (q.clone(), q.clone());
+            a[i] += eps;
+            c[i] -= eps;
+            let fd = (f(&a, &qd) - f(&c, &qd)) / (2.0 * eps);
+            assert!((v[1 + i] - fd).abs() < 1e-8, "∂h/∂q{}", i + 1);
+            let (mut a, mut c) = (qd.clone(), qd.clone());
+            a[i] += eps;
+            c[i] -= eps;
+            let fd = (f(&q, &a) - f(&q, &c)) / (2.0 * eps);
+            assert!((v[3 + i] - fd).abs() < 1e-8, "∂h/∂q̇{}", i + 1);
+        }
+    }
+}
+
+#[test]
+fn relative_degree_and_spec_errors() {
+    let model = load("two_link.urdf");
+    let one = |expr: &str| derive_barriers(&model, &[BarrierSpec::new("b", expr)]);
+    // position only, even through joint names and FK
+    assert_eq!(
+        one("joint1 + z(tip)").unwrap().barriers[0].relative_degree,
+        RelativeDegree::Two
+    );
+    // velocity terms that cancel leave relative degree 2
+    assert_eq!(
+        one("1 - q1 + qd1 - qd1").unwrap().barriers[0].relative_degree,
+        RelativeDegree::Two
+    );
+    assert!(matches!(
+        one("1 - q1 - qdd2"),
+        Err(BarrierError::Acceleration { ref leaf, .. }) if leaf == "qdd2"
+    ));
+    assert!(matches!(one("2 * pi"), Err(BarrierError::Constant { .. })));
+    // parameters are not state
+    assert!(matches!(
+        one("link1_mass - 1"),
+        Err(BarrierError::Constant { .. })
+    ));
+    // unknown names list the valid ones, and the error draws a caret
+    let e = one("1.5 - z(tip) - q3").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("unknown name `q3`; valid names: q1..q2, qd1..qd2 (or qdot1..qdot2), qdd1..qdd2, joint1, joint2"),
+        "{msg}"
+    );
+    let caret = format!("1.5 - z(tip) - q3\n{}^ unknown name `q3`", " ".repeat(15));
+    assert!(msg.contains(&caret), "{msg}");
+    let e = one("1.5 - z(tp)").unwrap_err().to_string();
+    assert!(
+        e.contains("unknown frame `tp`; valid frames: base_link, link1, link2, tip"),
+        "{e}"
+    );
+
+    // gains: the roots of λ² + k1 λ + k0 must be negative real
+    let gains = |k0: f64, k1: f64| {
+        derive_barriers(
+            &model,
+            &[BarrierSpec::new("b", "1 - q1^2").with_gains(k0, k1)],
+        )
+    };
+    assert!(gains(600.0, 50.0).is_ok());
+    assert!(gains(100.0, 20.0).is_ok()); // double root −10
+    for (k0, k1) in [
+        (600.0, 40.0),
+        (-1.0, 50.0),
+        (600.0, -50.0),
+        (0.0, 50.0),
+        (f64::NAN, 50.0),
+    ] {
+        let e = gains(k0, k1).unwrap_err();
+        assert!(matches!(e, BarrierError::Gains { .. }), "{k0} {k1}");
+        assert!(e.to_string().contains("negative real"), "{e}");
+    }
+    // relative degree 1 uses k0 only
+    let v = derive_barriers(
+        &model,
+        &[BarrierSpec::new("v", "1 - qd1^2").with_gains(5.0, 0.0)],
+    );
+    assert!(v.is_ok());
+
+    // names
+    let two = [
+        BarrierSpec::new("wall", "1 - q1"),
+        BarrierSpec::new("Wall", "1 - q2"),
+    ];
+    assert!(matches!(
+        derive_barriers(&model, &two),
+        Err(BarrierError::Duplicate(_))
+    ));
+    assert!(matches!(
+        derive_barriers(&model, &[BarrierSpec::new("1st", "1 - q1")]),
+        Err(BarrierError::BadName(_))
+    ));
+}
+
+#[test]
+fn warnings_for_undefined_or_non_smooth_uses() {
+    let model = load("two_link.urdf");
+    let warn = |expr: &str| {
+        derive_barriers(&model, &[BarrierSpec::new("b", expr)])
+            .unwrap()
+            .barriers[0]
+            .warnings
+            .iter()
+            .map(|w| w.message.clone())
+            .collect::<Vec<_>>()
+    };
+    assert!(warn("1 - (q1/2)^4 + sqrt(2) + ln(3)").is_empty());
+    assert!(warn("2 - sqrt(q1^2 + q2^2)")[0].contains("not differentiable where it is zero"));
+    assert!(warn("ln(2 + q1)")[0].contains("not positive"));
+    assert!(warn("1 / (1 + q1^2)")[0].contains("division"));
+    assert!(warn("1 - q1^-2")[0].contains("negative power"));
+    assert!(warn("1 - q1^1.5")[0].contains("fractional power"));
+    assert!(warn("1 - q1^0.3")[0].contains("exp("));
+    assert!(warn("tan(q1)")[0].contains("π/2"));
+    assert!(warn("1 - dist(tip, base_link)")[0].contains("origins coincide"));
+    // constant non-finite subexpressions are errors, at their column
+    let e = derive_barriers(&model, &[BarrierSpec::new("b", "q1 + 1/0")]).unwrap_err();
+    let BarrierError::Expr { source, .. } = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(source.column, 7);
+}
+
+fn two_link_barrier_code() -> (Model, SymbolicBarriers, String) {
+    let model = load("two_link.urdf");
+    let mut specs = paper_specs();
+    specs.push(BarrierSpec::new(
+        "brake",
+        "1 - q1^2 - 0.1*qd1^2 + link2_mass - 1.5",
+    ));
+    let sb = derive_barriers(&model, &specs).unwrap();
+    let code = emit_barriers(&model, &sb, &EmitOptions::default());
+    (model, sb, code)
+}
+
+#[test]
+fn emitted_barrier_code_parses_and_is_deterministic() {
+    let (model, sb, code) = two_link_barrier_code();
+    assert!(code.starts_with("// @generated by elgen"));
+    let file: syn::File = syn::parse_str(&code).unwrap();
+    let structs: Vec<String> = file
+        .items
+        .iter()
+        .filter_map(|i| match i {
+            syn::Item::Struct(s) => Some(s.ident.to_string()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        structs,
+        [
+            "JointBoxBarrier",
+            "PrintedWallBarrier",
+            "WallBarrier",
+            "BrakeBarrier"
+        ]
+    );
+    assert_eq!(barrier_type_name("tip_wall"), "TipWallBarrier");
+    assert!(code.contains("pub model: TwoLink"));
+    assert!(code.contains("self.model.link2_mass"));
+    assert!(code.contains("RelativeDegree::One"));
+    // the two-link arm's sin/cos once per joint in the FK wall
+    assert_eq!(
+        barrier_tokens(&model, &sb, &EmitOptions::default()).to_string(),
+        barrier_tokens(&model, &sb, &EmitOptions::default()).to_string()
+    );
+    let (_, _, again) = two_link_barrier_code();
+    assert_eq!(code, again);
+}
+
+/// The generated dynamics and barriers of two_link compile (with `-D warnings`) in a
+/// scratch crate against elgen-runtime, and `terms` agrees with `Graph::eval` to 1e-12
+/// (relative): both compute the same expressions in the same order, except that the
+/// generated code takes sin/cos from `elgen_runtime::math::sin_cos`.
+#[test]
+fn emitted_barrier_code_compiles_and_matches_the_graph() {
+    let (model, sb, barriers) = two_link_barrier_code();
+    let sd = elgen::derive::symbolic::derive_all(&model);
+    let dynamics = elgen::emit::emit_dynamics(&model, &sd, &EmitOptions::default());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("barrier_crate");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("src")).unwrap();
+    let runtime = Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime");
+    std::fs::write(
+        dir.join("Cargo.toml"),
+        format!(
+            "[package]\nname = \"barrier_check\"\nversion = \"0.0.0\"\nedition = \"2021\"\n\
+             publish = false\n\n[dependencies]\nelgen-runtime = {{ path = {:?}, default-features = false }}\n\n\
+             [workspace]\n",
+            runtime.canonicalize().unwrap()
+        ),
+    )
+    .unwrap();
+    std::fs::write(dir.join("src/model.rs"), format!("{dynamics}\n{barriers}")).unwrap();
+    std::fs::write(
+        dir.join("src/lib.rs"),
+        "//! Generated two_link code.\npub mod model;\n",
+    )
+    .unwrap();
+    let states: Vec<(Vec<f64>, Vec<f64>)> = states(2, 5, 2.0, 11)
+        .into_iter()
+        .zip(states(2, 5, 2.0, 12))
+        .collect();
+    let mut main = String::from(
+        "use barrier_check::model::*;\nuse elgen_runtime::{Barrier, BarrierTerms, Vector};\n\
+         fn show(t: BarrierTerms<2>) {\n    match t {\n\
+         BarrierTerms::Position { h, gradient, curvature } => println!(\"{h:?} {:?} {:?} {curvature:?}\", gradient[0], gradient[1]),\n\
+         BarrierTerms::Velocity { h, dh_dq, dh_dqd } => println!(\"{h:?} {:?} {:?} {:?} {:?}\", dh_dq[0], dh_dq[1], dh_dqd[0], dh_dqd[1]),\n\
+         }\n}\nfn main() {\n    let m = TwoLink::default();\n\
+         let bs: [&dyn Barrier<2>; 4] = [&JointBoxBarrier::new(m), &PrintedWallBarrier::new(m), &WallBarrier::new(m), &BrakeBarrier { model: m }];\n",
+    );
+    for (q, qd) in &states {
+        main.push_str(&format!(
+            "    let (q, qd) = (Vector::<2>::new({:?}, {:?}), Vector::<2>::new({:?}, {:?}));\n\
+             for b in bs {{ show(b.terms(&q, &qd)); }}\n",
+            q[0], q[1], qd[0], qd[1]
+        ));
+    }
+    main.push_str("    assert_eq!(WallBarrier::NAME, \"wall\");\n    assert_eq!(WallBarrier::K0, 600.0);\n}\n");
+    std::fs::write(dir.join("src/main.rs"), main).unwrap();
+
+    let target = Path::new(env!("CARGO_TARGET_TMPDIR")).join("controller-target");
+    let out = Command::new(env!("CARGO"))
+        .args(["run", "--quiet"])
+        .current_dir(&dir)
+        .env("CARGO_TARGET_DIR", &target)
+        .env("RUSTFLAGS", "-D warnings")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "generated barrier crate failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let mut lines = stdout.lines();
+    let p = model.default_parameters();
+    for (q, qd) in &states {
+        for b in &sb.barriers {
+            let got: Vec<f64> = lines
+                .next()
+                .expect("one line per barrier and state")
+                .split(' ')
+                .map(|x| x.parse().unwrap())
+                .collect();
+            let env = Env {
+                q,
+                qd,
+                params: &p,
+                ..Env::default()
+            };
+            let want = sb.graph.eval(&b.roots.all(), &env);
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= 1e-12 * w.abs().max(1.0),
+                    "{}: {got:?} vs {want:?}",
+                    b.spec.name
+                );
+            }
+        }
+    }
+}
