@@ -1,5 +1,5 @@
 //! Derivation benchmark: `derive_all` (M, C, C q̇, G, τ, energies, frames in one graph) and
-//! emission for the Panda and for serial chains of 2–32 revolute joints.
+//! emission for the Panda and for serial chains of 2–32 revolute joints (emission up to 8).
 //!
 //! ```text
 //! cargo bench -p elgen --bench derive
@@ -53,9 +53,6 @@ fn bench(c: &mut Criterion) {
     for (name, model) in &models {
         let sd = derive_all(model);
         let opts = EmitOptions::default();
-        group.bench_with_input(BenchmarkId::from_parameter(name), &sd, |b, sd| {
-            b.iter(|| emit_dynamics(black_box(model), black_box(sd), &opts))
-        });
         let counts: Vec<String> = [
             Output::MassMatrix,
             Output::CoriolisMatrix,
@@ -72,6 +69,15 @@ fn bench(c: &mut Criterion) {
             sd.graph.len(),
             counts.join(", ")
         );
+        // emission of the 16- and 32-joint chains takes 10–60 s per call: it is timed once
+        // by the derive_scaling example instead of 10 criterion samples
+        if model.dof() > 8 {
+            println!("{name}: emission not benchmarked here (see examples/derive_scaling.rs)");
+            continue;
+        }
+        group.bench_with_input(BenchmarkId::from_parameter(name), &sd, |b, sd| {
+            b.iter(|| emit_dynamics(black_box(model), black_box(sd), &opts))
+        });
     }
     group.finish();
 }
