@@ -7,8 +7,9 @@
 //! ```
 //!
 //! Timing: each function cycles over 20 seeded random states; calls are timed in batches
-//! of ~2 ms (wall clock), 31 batches, and the median ns per call is reported (the minimum
-//! beside it in the raw table). The inputs go through `black_box`.
+//! of ~2 ms, 31 batches; reported is the median over batches of the thread's CPU time per
+//! call (as the Pinocchio harness does), with the minimum wall-clock time per call beside
+//! it in the first table. The inputs go through `black_box`.
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -25,7 +26,21 @@ use elgen_runtime::Dynamics;
 const BATCHES: usize = 31;
 const BATCH: Duration = Duration::from_millis(2);
 
-/// Median and minimum ns per call of `f(state index)`.
+/// CPU time of this thread [ns] (`CLOCK_THREAD_CPUTIME_ID`, as the Pinocchio harness):
+/// time the thread is descheduled — most of the noise on a shared 2-core machine — is
+/// not counted.
+fn thread_cpu_ns() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant Linux knows.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
+}
+
+/// Median (thread CPU time) and minimum (wall clock) ns per call of `f(state index)`.
 fn time(mut f: impl FnMut(usize)) -> (f64, f64) {
     let n = common::STATES;
     // calibrate: calls per batch
@@ -42,17 +57,20 @@ fn time(mut f: impl FnMut(usize)) -> (f64, f64) {
         }
         calls *= 2;
     }
-    let mut per_call: Vec<f64> = (0..BATCHES)
-        .map(|_| {
-            let t = Instant::now();
-            for i in 0..calls {
-                f(i % n);
-            }
-            t.elapsed().as_secs_f64() * 1e9 / calls as f64
-        })
-        .collect();
-    per_call.sort_by(|a, b| a.total_cmp(b));
-    (per_call[BATCHES / 2], per_call[0])
+    let mut cpu = Vec::with_capacity(BATCHES);
+    let mut wall = Vec::with_capacity(BATCHES);
+    for _ in 0..BATCHES {
+        let c = thread_cpu_ns();
+        let t = Instant::now();
+        for i in 0..calls {
+            f(i % n);
+        }
+        wall.push(t.elapsed().as_secs_f64() * 1e9 / calls as f64);
+        cpu.push((thread_cpu_ns() - c) / calls as f64);
+    }
+    cpu.sort_by(|a, b| a.total_cmp(b));
+    wall.sort_by(|a, b| a.total_cmp(b));
+    (cpu[BATCHES / 2], wall[0])
 }
 
 /// Timings of one model: function name → (generated, reference) median/min ns.
@@ -284,8 +302,10 @@ fn main() {
         measure::<7, _>("panda7", Panda7::default(), 4),
     ];
 
-    println!("## Generated vs numeric reference (ns per call, median of {BATCHES} batches)\n");
-    println!("| model | function | generated | (min) | reference | (min) | speed-up | ops |");
+    println!("## Generated vs numeric reference (ns per call: median CPU time of {BATCHES} batches; min wall time)\n");
+    println!(
+        "| model | function | generated | (min wall) | reference | (min wall) | speed-up | ops |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for m in &all {
         for f in FUNCS {
