@@ -484,3 +484,38 @@ fn emitted_barrier_code_compiles_and_matches_the_graph() {
         }
     }
 }
+
+#[test]
+fn barriers_from_the_two_link_sidecar() {
+    use elgen::description::Description;
+    let d = Description::load(&robots().join("two_link.elgen.toml")).unwrap();
+    let specs = d.barrier_specs();
+    assert_eq!(specs, paper_specs());
+    let model = load("two_link.urdf");
+    let sb = derive_barriers(&model, &specs).unwrap();
+    assert!(sb
+        .barriers
+        .iter()
+        .all(|b| b.relative_degree == RelativeDegree::Two && b.warnings.is_empty()));
+
+    // gains given in the file; a misspelt key names the file, line and key
+    let d = Description::from_str(
+        "[[barrier]]\nname = \"w\"\nh = \"1 - q1\"\nk0 = 100.0\nk1 = 20.0\n",
+        Path::new("x.elgen.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        d.barrier_specs(),
+        [BarrierSpec::new("w", "1 - q1").with_gains(100.0, 20.0)]
+    );
+    let e = Description::from_str(
+        "[[barrier]]\nname = \"w\"\nhh = \"1 - q1\"\n",
+        Path::new("x.elgen.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("x.elgen.toml:3:") && e.contains("key `barrier.hh`"),
+        "{e}"
+    );
+}

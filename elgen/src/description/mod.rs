@@ -21,6 +21,12 @@
 //! [options]
 //! mimic = "coupled"             # or "independent"
 //! snap_tolerance = 1e-9         # or false to disable snapping
+//!
+//! [[barrier]]                   # a safe set h >= 0 (see crate::expr for the language)
+//! name = "wall"
+//! h = "1.5 - z(tip)"
+//! k0 = 600.0                    # optional; ECBF gains K = [k0, k1], default 600, 50
+//! k1 = 50.0
 //! ```
 //!
 //! Each section is its own struct with `deny_unknown_fields`, so a misspelt key is an
@@ -61,6 +67,9 @@ pub struct Description {
     /// `[options]`: reader options.
     #[serde(default)]
     pub options: OptionsSection,
+    /// `[[barrier]]` entries: safety barriers (see [`Description::barrier_specs`]).
+    #[serde(default, rename = "barrier")]
+    pub barriers: Vec<BarrierEntry>,
     /// The file this description was read from (not part of the TOML).
     #[serde(skip)]
     pub path: PathBuf,
@@ -73,6 +82,22 @@ pub struct ParametersSection {
     /// Selectors of parameters kept symbolic (see [`crate::model::options`]).
     #[serde(default)]
     pub symbolic: Vec<String>,
+}
+
+/// One `[[barrier]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarrierEntry {
+    /// Name (the generated type is `<Name>Barrier`).
+    pub name: String,
+    /// `h` in the expression language of [`crate::expr`].
+    pub h: String,
+    /// `k0` (default [`crate::barrier::DEFAULT_K0`]).
+    #[serde(default)]
+    pub k0: Option<f64>,
+    /// `k1` (default [`crate::barrier::DEFAULT_K1`]).
+    #[serde(default)]
+    pub k1: Option<f64>,
 }
 
 /// The `[options]` section.
@@ -204,6 +229,20 @@ impl Description {
             }
         }
         Ok(d)
+    }
+
+    /// The `[[barrier]]` entries as specifications, defaults filled in. They are checked
+    /// (expression, relative degree, gains) by [`crate::barrier::derive_barriers`].
+    pub fn barrier_specs(&self) -> Vec<crate::barrier::BarrierSpec> {
+        self.barriers
+            .iter()
+            .map(|b| {
+                crate::barrier::BarrierSpec::new(b.name.clone(), b.h.clone()).with_gains(
+                    b.k0.unwrap_or(crate::barrier::DEFAULT_K0),
+                    b.k1.unwrap_or(crate::barrier::DEFAULT_K1),
+                )
+            })
+            .collect()
     }
 
     /// The URDF path resolved relative to the description file, if the file names one.
