@@ -2,20 +2,22 @@
 //! the metrics table (markdown + CSV).
 //!
 //! ```text
-//! cargo run --release -p elgen-runtime --example paper -- --out docs/figures [--logs]
+//! cargo run --release -p elgen-robots --example paper -- --out docs/figures [--logs] [--oracle]
 //! ```
 //!
 //! `--logs` also writes each run's log as CSV (decimated to 100 Hz) under `<out>/logs/`.
-//! The plant and the nominal model are the hand-written two-link oracle
-//! (`elgen_runtime::reference::two_link`); everything below is generic over
-//! `Dynamics<2>`, so the generated model of `robots/two_link.urdf` can replace it.
+//! The plant and the nominal model are the model elgen generates from
+//! `robots/two_link.urdf` + `two_link.elgen.toml` (`elgen_robots::TwoLink`, masses as
+//! fields: 0.5/1.5 for the plant, 0.4/1.2 for the controller's nominal model); `--oracle`
+//! runs the hand-written oracle (`elgen_runtime::reference::two_link`) instead, which gives
+//! the same figures. Everything below is generic over `Dynamics<2>`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use elgen_runtime::metrics::*;
 use elgen_runtime::plot::{self, Quantity};
-use elgen_runtime::reference::two_link::{PrintedWall, TipWall, TwoLink};
+use elgen_runtime::reference::two_link::{self, PrintedWall, TipWall};
 use elgen_runtime::scenarios::*;
 use elgen_runtime::{Barrier, Dynamics, Integrator, Log, Vector};
 
@@ -102,22 +104,36 @@ fn arm_points<D: Dynamics<2>>(model: &D) -> impl Fn(&Vector<2>) -> Vec<(f64, f64
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut out = PathBuf::from("docs/figures");
     let mut logs = false;
+    let mut oracle = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => out = PathBuf::from(args.next().ok_or("--out needs a directory")?),
             "--logs" => logs = true,
+            "--oracle" => oracle = true,
             "-h" | "--help" => {
-                println!("usage: paper [--out DIR] [--logs]");
+                println!("usage: paper [--out DIR] [--logs] [--oracle]");
                 return Ok(());
             }
             other => return Err(format!("unknown argument {other:?}").into()),
         }
     }
     std::fs::create_dir_all(&out)?;
-    let plant = TwoLink::paper_true();
-    let nominal = TwoLink::paper_nominal();
-    run(&plant, &nominal, &out, logs)
+    if oracle {
+        let plant = two_link::TwoLink::paper_true();
+        let nominal = two_link::TwoLink::paper_nominal();
+        run(&plant, &nominal, &out, logs)
+    } else {
+        let plant = elgen_robots::TwoLink {
+            link1_mass: 0.5,
+            link2_mass: 1.5,
+        };
+        let nominal = elgen_robots::TwoLink {
+            link1_mass: 0.4,
+            link2_mass: 1.2,
+        };
+        run(&plant, &nominal, &out, logs)
+    }
 }
 
 fn run<D: Dynamics<2> + Clone>(
