@@ -328,9 +328,18 @@ fn warnings_for_undefined_or_non_smooth_uses() {
             .collect::<Vec<_>>()
     };
     assert!(warn("1 - (q1/2)^4 + sqrt(2) + ln(3)").is_empty());
-    assert!(warn("2 - sqrt(q1^2 + q2^2)")[0].contains("not differentiable where it is zero"));
+    // provably positive arguments draw no warning
+    assert!(
+        warn("2 - sqrt(1 + q1^2) + ln(exp(q2) + q1^2) - 1/(pi + q2^4) - (1 + q1*q1)^-1.5")
+            .is_empty()
+    );
+    assert_eq!(
+        warn("2 - sqrt(q1^2 + q2^2)"),
+        ["sqrt(q1^2 + q2^2) is not differentiable where its argument is zero"]
+    );
+    assert!(warn("2 - sqrt(q1)")[0].contains("undefined where its argument is negative"));
     assert!(warn("ln(2 + q1)")[0].contains("not positive"));
-    assert!(warn("1 / (1 + q1^2)")[0].contains("division"));
+    assert!(warn("1 / (1 + q1)")[0].contains("division"));
     assert!(warn("1 - q1^-2")[0].contains("negative power"));
     assert!(warn("1 - q1^1.5")[0].contains("fractional power"));
     assert!(warn("1 - q1^0.3")[0].contains("exp("));

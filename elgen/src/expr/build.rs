@@ -219,7 +219,7 @@ impl<'m> Scope<'m> {
                     super::BinOp::Sub => a - b,
                     super::BinOp::Mul => a * b,
                     super::BinOp::Div => {
-                        if b.as_const().is_none() {
+                        if b.as_const().is_none() && sign(rhs) != Sign::Positive {
                             w.push(Warning {
                                 column: *column,
                                 message: format!("division by `{rhs}`: undefined where it is zero"),
@@ -244,7 +244,12 @@ impl<'m> Scope<'m> {
         if let (Some(x), Some(y)) = (a.as_const(), b.as_const()) {
             return Sym::Const(x.powf(y));
         }
-        let mut warn = |m: String| w.push(Warning { column, message: m });
+        let base_sign = sign(base);
+        let mut warn = |m: String| {
+            if base_sign != Sign::Positive {
+                w.push(Warning { column, message: m })
+            }
+        };
         if let Some(y) = b.as_const() {
             if y.fract() == 0.0 && y.abs() <= i32::MAX as f64 {
                 let n = y as i32;
@@ -258,10 +263,14 @@ impl<'m> Scope<'m> {
             let twice = 2.0 * y;
             if twice.fract() == 0.0 && y > 0.0 && y <= i32::MAX as f64 {
                 // a^(n + 1/2) = sqrt(a) a^n
-                warn(format!(
-                    "fractional power of `{base}`: undefined where it is negative, \
-                     not differentiable where it is zero"
-                ));
+                warn(if base_sign == Sign::NonNegative {
+                    format!("fractional power of `{base}`: not differentiable where it is zero")
+                } else {
+                    format!(
+                        "fractional power of `{base}`: undefined where it is negative, \
+                         not differentiable where it is zero"
+                    )
+                });
                 let n = y.floor() as i32;
                 return a.sqrt() * a.powi(n);
             }
@@ -340,6 +349,7 @@ impl<'m> Scope<'m> {
             "sin" | "cos" | "tan" | "exp" | "ln" | "sqrt" => {
                 arity(1)?;
                 let a = self.node(&args[0], w)?;
+                let arg_sign = sign(&args[0]);
                 let varying = a.as_const().is_none();
                 let mut warn = |m: String| {
                     if varying {
@@ -357,6 +367,15 @@ impl<'m> Scope<'m> {
                         a.tan()
                     }
                     "exp" => a.exp(),
+                    "ln" if arg_sign == Sign::Positive => a.ln(),
+                    "sqrt" if arg_sign == Sign::Positive => a.sqrt(),
+                    "sqrt" if arg_sign == Sign::NonNegative => {
+                        warn(format!(
+                            "sqrt({}) is not differentiable where its argument is zero",
+                            args[0]
+                        ));
+                        a.sqrt()
+                    }
                     "ln" => {
                         warn(format!(
                             "ln({}) is undefined where its argument is not positive",
@@ -395,5 +414,68 @@ impl<'m> Scope<'m> {
                 ))
             }
         }
+    }
+}
+
+/// What is known about the sign of an expression from its form alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Sign {
+    /// `> 0` everywhere (e.g. `1 + q1^2`, `exp(…)`, `pi`).
+    Positive,
+    /// `≥ 0` everywhere (e.g. `q1^2 + q2^2`, `dist(…)`).
+    NonNegative,
+    /// Nothing known.
+    Unknown,
+}
+
+/// A conservative sign analysis, so that `sqrt(1 + q1^2)` or `1/(2 + cos(q1))`… draw no
+/// warning (the latter is `Unknown`: only sums, products, quotients and even powers of
+/// known signs, `exp`, `sqrt`, `dist`, `pi` and literals are analysed).
+fn sign(e: &Expr) -> Sign {
+    use super::BinOp;
+    use Sign::*;
+    let both = |a: Sign, b: Sign| (a, b);
+    match e {
+        Expr::Num { value, .. } if *value > 0.0 => Positive,
+        Expr::Num { value, .. } if *value == 0.0 => NonNegative,
+        Expr::Name { name, .. } if name == "pi" => Positive,
+        Expr::Binary { op, lhs, rhs, .. } => {
+            let (a, b) = (sign(lhs), sign(rhs));
+            match op {
+                BinOp::Add => match both(a, b) {
+                    (Positive, Positive | NonNegative) | (NonNegative, Positive) => Positive,
+                    (NonNegative, NonNegative) => NonNegative,
+                    _ => Unknown,
+                },
+                BinOp::Mul | BinOp::Div => match both(a, b) {
+                    (Positive, Positive) => Positive,
+                    (NonNegative, Positive | NonNegative) | (Positive, NonNegative)
+                        if *op == BinOp::Mul =>
+                    {
+                        NonNegative
+                    }
+                    (NonNegative, Positive) => NonNegative,
+                    _ if *op == BinOp::Mul && lhs.to_string() == rhs.to_string() => NonNegative,
+                    _ => Unknown,
+                },
+                BinOp::Pow => {
+                    let even = matches!(**rhs, Expr::Num { value, .. }
+                        if value.fract() == 0.0 && (value / 2.0).fract() == 0.0 && value > 0.0);
+                    match a {
+                        Positive => Positive,
+                        _ if even => NonNegative,
+                        _ => Unknown,
+                    }
+                }
+                BinOp::Sub => Unknown,
+            }
+        }
+        Expr::Call { name, args, .. } => match (name.as_str(), args.first().map(sign)) {
+            ("exp", _) => Positive,
+            ("sqrt", Some(Positive)) => Positive,
+            ("sqrt", _) | ("dist", _) => NonNegative,
+            _ => Unknown,
+        },
+        _ => Unknown,
     }
 }

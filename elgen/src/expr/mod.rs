@@ -45,8 +45,10 @@
 //! [`ExprError::render`] draws it under the source with a caret. Unknown names, functions
 //! and frames list the valid ones. Uses that are undefined or not differentiable at some
 //! states (`sqrt`, `ln`, division by a non-constant, negative or fractional powers,
-//! `tan`, `dist`) produce [`Warning`]s with a reason; constant subexpressions that are not
-//! finite (`1/0`, `ln(0)`) are errors.
+//! `tan`, `dist`) produce [`Warning`]s with a reason, unless a conservative sign analysis
+//! of the written form shows the argument positive (`sqrt(1 + q1^2)`, `1/(pi + q2^4)`,
+//! `ln(exp(q1) + q2^2)`); constant subexpressions that are not finite (`1/0`, `ln(0)`)
+//! are errors.
 //!
 //! ```
 //! use elgen::expr::parse;
