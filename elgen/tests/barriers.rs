@@ -528,3 +528,84 @@ fn barriers_from_the_two_link_sidecar() {
         "{e}"
     );
 }
+
+/// Along a simulated trajectory of two_link (RK4, dt = 1 ms, gravity compensation plus a
+/// smooth torque), ḣ = ∇h·q̇ (the filter's L_f h for a position barrier) and
+/// ḧ = q̇ᵀ∇²h q̇ + ∇h·q̈ (its L_f²h + L_gL_f h·τ, q̈ from the numeric forward dynamics) match
+/// central differences in time of the sampled h. The differences' truncation is
+/// dt²/6·|h'''| and dt²/12·|h''''| (a few 1e-6 here, |q̇| ≤ 1.5 rad/s; observed worst
+/// 2.7e-6 and 1.8e-6 relative), RK4's local error ~1e-15; tolerances 1e-5 for ḣ and 1e-4
+/// for ḧ, relative to max(1, |value|).
+#[test]
+fn time_derivatives_along_a_trajectory() {
+    use elgen::derive::numeric::Numeric;
+    let model = load("two_link.urdf");
+    let num = Numeric::new(&model);
+    let sb = derive_barriers(&model, &paper_specs()).unwrap();
+    let p = model.default_parameters();
+    // gravity compensation plus the paper's smooth disturbance shape
+    let tau = |t: f64, q: &[f64]| {
+        let g = num.gravity(q);
+        [g[0] + 2.0 * (1.3 * t).sin(), g[1] + (2.0 * t).cos()]
+    };
+    let accel = |t: f64, x: &[f64; 4]| -> [f64; 4] {
+        let a = num
+            .forward_dynamics(&x[..2], &x[2..], &tau(t, &x[..2]))
+            .expect("M positive definite");
+        [x[2], x[3], a[0], a[1]]
+    };
+    let dt = 1e-3;
+    let mut x = [0.3, -0.5, 1.0, -0.5];
+    let mut traj = vec![x];
+    for k in 0..3000 {
+        let t = k as f64 * dt;
+        let add = |a: &[f64; 4], b: &[f64; 4], s: f64| std::array::from_fn(|i| a[i] + s * b[i]);
+        let k1 = accel(t, &x);
+        let k2 = accel(t + dt / 2.0, &add(&x, &k1, dt / 2.0));
+        let k3 = accel(t + dt / 2.0, &add(&x, &k2, dt / 2.0));
+        let k4 = accel(t + dt, &add(&x, &k3, dt));
+        x = std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        traj.push(x);
+    }
+    let mut worst = [0.0f64; 2];
+    let qdmax = traj
+        .iter()
+        .map(|x| x[2].abs().max(x[3].abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        qdmax > 0.3 && qdmax < 3.0,
+        "a moving, slow trajectory: |q̇| ≤ {qdmax}"
+    );
+    for k in 0..sb.barriers.len() {
+        let h: Vec<f64> = traj
+            .iter()
+            .map(|x| position_terms(&sb, k, &x[..2], &x[2..], &p).0)
+            .collect();
+        for i in (1..traj.len() - 1).step_by(50) {
+            let x = &traj[i];
+            let (_, grad, curv) = position_terms(&sb, k, &x[..2], &x[2..], &p);
+            let qdd = num
+                .forward_dynamics(&x[..2], &x[2..], &tau(i as f64 * dt, &x[..2]))
+                .unwrap();
+            let lf = grad[0] * x[2] + grad[1] * x[3];
+            let hdd = curv + grad[0] * qdd[0] + grad[1] * qdd[1];
+            let d1 = (h[i + 1] - h[i - 1]) / (2.0 * dt);
+            let d2 = (h[i + 1] - 2.0 * h[i] + h[i - 1]) / (dt * dt);
+            let name = &sb.barriers[k].spec.name;
+            worst[0] = f64::max(worst[0], (lf - d1).abs() / lf.abs().max(1.0));
+            worst[1] = f64::max(worst[1], (hdd - d2).abs() / hdd.abs().max(1.0));
+            assert!(
+                (lf - d1).abs() < 1e-5 * lf.abs().max(1.0),
+                "{name} step {i}: ḣ {lf} vs {d1}"
+            );
+            assert!(
+                (hdd - d2).abs() < 1e-4 * hdd.abs().max(1.0),
+                "{name} step {i}: ḧ {hdd} vs {d2}"
+            );
+        }
+    }
+    eprintln!(
+        "worst relative errors: ḣ {:e}, ḧ {:e}; max |q̇| {qdmax}",
+        worst[0], worst[1]
+    );
+}
