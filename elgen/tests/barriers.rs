@@ -267,6 +267,34 @@ fn relative_degree_and_spec_errors() {
     );
     let caret = format!("1.5 - z(tip) - q3\n{}^ unknown name `q3`", " ".repeat(15));
     assert!(msg.contains(&caret), "{msg}");
+    let e = one("1.5 - tip").unwrap_err().to_string();
+    assert!(
+        e.contains("`tip` is a frame: use x(tip), y(tip), z(tip) or dist(tip, …)"),
+        "{e}"
+    );
+    let e = one("1.5 - sin").unwrap_err().to_string();
+    assert!(
+        e.contains("`sin` is a function: call it as `sin(…)`"),
+        "{e}"
+    );
+    let e = one("1.5 - q1(tip)").unwrap_err().to_string();
+    assert!(e.contains("`q1` is a name, not a function"), "{e}");
+    let e = one("1.5 - zz(tip)").unwrap_err().to_string();
+    assert!(
+        e.contains(
+            "unknown function `zz`; valid functions: sin, cos, tan, exp, ln, sqrt, x, y, z, dist"
+        ),
+        "{e}"
+    );
+    let e = one("1.5 - z(tip, tip) + dist(tip)")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("column 7: `z` takes 1 argument, found 2"), "{e}");
+    let e = one("1.5 - z(2 * tip)").unwrap_err().to_string();
+    assert!(
+        e.contains("column 9: argument 1 of `z` must be a frame name, found `2 * tip`"),
+        "{e}"
+    );
     let e = one("1.5 - z(tp)").unwrap_err().to_string();
     assert!(
         e.contains("unknown frame `tp`; valid frames: base_link, link1, link2, tip"),

@@ -161,6 +161,15 @@ impl<'m> Scope<'m> {
         if let Some(i) = self.model.parameters.iter().position(|p| p.name == name) {
             return Ok(self.ctx.param(i));
         }
+        if self.model.frame_index(name).is_some() {
+            return Err(ExprError::new(
+                column,
+                ErrorKind::Misused {
+                    name: name.into(),
+                    what: format!("frame: use x({name}), y({name}), z({name}) or dist({name}, …)"),
+                },
+            ));
+        }
         if FUNCTIONS.contains(&name) {
             return Err(ExprError::new(
                 column,
@@ -191,7 +200,7 @@ impl<'m> Scope<'m> {
                 )
             }),
             other => Err(ExprError::new(
-                other.column(),
+                other.start_column(),
                 ErrorKind::NotAFrame {
                     function: function.into(),
                     index,

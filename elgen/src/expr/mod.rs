@@ -159,6 +159,15 @@ impl Expr {
         }
     }
 
+    /// The column where this subexpression's text starts (its leftmost token, not
+    /// counting an enclosing parenthesis).
+    pub fn start_column(&self) -> usize {
+        match self {
+            Expr::Binary { lhs, .. } => lhs.start_column(),
+            other => other.column(),
+        }
+    }
+
     /// Printing precedence: 1 `+ -`, 2 `* /`, 3 unary minus, 4 `^`, 5 atoms.
     fn precedence(&self) -> u8 {
         match self {
