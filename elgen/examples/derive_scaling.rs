@@ -7,6 +7,7 @@
 //! cargo run --release -p elgen --example derive_scaling -- --phases # + where the time goes
 //! ```
 //!
+//! Times are medians over repeated runs (up to ~0.5 s), wall clock and process CPU time.
 //! Each case runs in its own child process (this binary with `--case NAME`), so that its
 //! peak memory is the child's high-water mark of resident memory (`VmHWM` from
 //! `/proc/self/status`, read after derivation and emission; it includes the process
@@ -68,33 +69,54 @@ fn status_kib(field: &str) -> u64 {
         .unwrap_or(0)
 }
 
-/// Median time of `f` over enough runs to fill ~0.5 s (at least 1, at most 15 runs).
-fn time_median<T>(mut f: impl FnMut() -> T) -> (Duration, T) {
+/// CPU time of this process [s] (`CLOCK_PROCESS_CPUTIME_ID`; the child is single-threaded):
+/// unlike wall time it does not count the time the process waits for a core, which on a
+/// shared 2-core machine is most of the noise.
+fn cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant Linux knows.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_PROCESS_CPUTIME_ID)");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Median wall time and median CPU time of `f` over enough runs to fill ~0.5 s (at least
+/// 1, at most 15 runs).
+fn time_median<T>(mut f: impl FnMut() -> T) -> (Duration, f64, T) {
+    let c0 = cpu_s();
     let t0 = Instant::now();
     let mut out = f();
     let first = t0.elapsed();
     let mut times = vec![first];
+    let mut cpus = vec![cpu_s() - c0];
     let reps = if first > Duration::from_millis(250) {
         0
     } else {
         (Duration::from_millis(500).as_nanos() / first.as_nanos().max(1)).min(14) as usize
     };
     for _ in 0..reps {
+        let c = cpu_s();
         let t = Instant::now();
         out = f();
         times.push(t.elapsed());
+        cpus.push(cpu_s() - c);
     }
     times.sort();
-    (times[times.len() / 2], out)
+    cpus.sort_by(|a, b| a.total_cmp(b));
+    (times[times.len() / 2], cpus[cpus.len() / 2], out)
 }
 
 /// Child: derive and emit one case, print one tab-separated line.
 fn run_case(case: &str, phases: bool) {
     let base = status_kib("VmHWM:");
     let model = load(case);
-    let (t_derive, sd) = time_median(|| derive_all(&model));
+    let (t_derive, c_derive, sd) = time_median(|| derive_all(&model));
     let hwm_derive = status_kib("VmHWM:");
-    let (t_emit, code) = time_median(|| emit_dynamics(&model, &sd, &EmitOptions::default()));
+    let (t_emit, c_emit, code) =
+        time_median(|| emit_dynamics(&model, &sd, &EmitOptions::default()));
     let hwm = status_kib("VmHWM:");
     let ops: Vec<String> = [
         Output::MassMatrix,
@@ -107,10 +129,12 @@ fn run_case(case: &str, phases: bool) {
     .map(|&o| sd.op_count(o).total().to_string())
     .collect();
     println!(
-        "{case}\t{}\t{:.3}\t{:.3}\t{}\t{}\t{}\t{}\t{}\t{}",
+        "{case}\t{}\t{:.3} / {:.3}\t{:.3} / {:.3}\t{}\t{}\t{}\t{}\t{}\t{}",
         model.dof(),
         t_derive.as_secs_f64() * 1e3,
+        c_derive * 1e3,
         t_emit.as_secs_f64() * 1e3,
+        c_emit * 1e3,
         ops.join("\t"),
         sd.graph.len(),
         code.len(),
@@ -213,7 +237,7 @@ fn main() {
     }
     let exe = std::env::current_exe().expect("own executable");
     println!(
-        "| model | joints | derive (ms) | emit (ms) | M | C | Cqd | G | tau | graph nodes \
+        "| model | joints | derive (ms, wall / CPU) | emit (ms, wall / CPU) | M | C | Cqd | G | tau | graph nodes \
          | code (KiB) | peak RSS after derive (MiB) | peak RSS after emit (MiB) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
