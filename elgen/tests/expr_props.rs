@@ -246,3 +246,74 @@ proptest! {
         }
     }
 }
+
+/// Smooth random barriers over two_link (sums, products, small powers, sin/cos/exp of
+/// the coordinates and FK quantities).
+fn smooth() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        prop::sample::select(vec![
+            "q1", "q2", "x(tip)", "z(tip)", "z(link2)", "0.5", "2", "joint2"
+        ])
+        .prop_map(String::from),
+        (0.1f64..3.0).prop_map(|v| format!("{v}")),
+    ];
+    leaf.prop_recursive(3, 16, 2, |inner| {
+        prop_oneof![
+            (
+                inner.clone(),
+                prop::sample::select(vec!["+", "-", "*"]),
+                inner.clone()
+            )
+                .prop_map(|(a, op, b)| format!("({a} {op} {b})")),
+            (inner.clone(), 2u32..4).prop_map(|(a, n)| format!("({a})^{n}")),
+            (prop::sample::select(vec!["sin", "cos"]), inner.clone())
+                .prop_map(|(f, a)| format!("{f}({a})")),
+            inner.prop_map(|a| format!("exp(0.3 * sin({a}))")),
+        ]
+    })
+}
+
+proptest! {
+    /// ∇h of random smooth barriers against central differences of the graph's h, and
+    /// q̇ᵀ∇²h q̇ against central differences of ∇h·q̇ along q̇ (so the reference is first
+    /// order in both cases), step ε = 1e-6: truncation ε²/6·|third derivative| stays below
+    /// 1e-6 relative for these expressions (up to sin(q^6) at |q| ≤ 2), round-off
+    /// ≈ 1e-16/ε = 1e-10 relative; tolerances 1e-6 (∇h) and 1e-5 (curvature) relative to
+    /// max(1, |value|, |h|).
+    #[test]
+    fn random_barrier_derivatives_match_finite_differences(
+        src in smooth(),
+        q in prop::array::uniform2(-2.0f64..2.0),
+        qd in prop::array::uniform2(-2.0f64..2.0),
+    ) {
+        let model = two_link();
+        let spec = BarrierSpec::new("b", format!("1 + {src} + 0.01 * q1"));
+        let sb = derive_barriers(&model, &[spec]).unwrap();
+        let b = &sb.barriers[0];
+        let elgen::barrier::BarrierRoots::Position { h, gradient, curvature } = &b.roots else {
+            return Err(TestCaseError::fail("position barrier expected"));
+        };
+        let p = model.default_parameters();
+        let eval = |q: &[f64], id| {
+            sb.graph.eval(&[id], &Env { q, qd: &qd, params: &p, ..Env::default() })[0]
+        };
+        let h0 = eval(&q, *h);
+        for i in 0..2 {
+            let eps = 1e-6;
+            let (mut a, mut c) = (q, q);
+            a[i] += eps;
+            c[i] -= eps;
+            let fd = (eval(&a, *h) - eval(&c, *h)) / (2.0 * eps);
+            let g = eval(&q, gradient[i]);
+            let scale = g.abs().max(h0.abs()).max(1.0);
+            prop_assert!((g - fd).abs() < 1e-6 * scale, "{}: ∂h/∂q{} {} vs {}", src, i + 1, g, fd);
+        }
+        let eps = 1e-6;
+        let at = |t: f64| [q[0] + t * qd[0], q[1] + t * qd[1]];
+        let lf = |x: &[f64]| eval(x, gradient[0]) * qd[0] + eval(x, gradient[1]) * qd[1];
+        let fd2 = (lf(&at(eps)) - lf(&at(-eps))) / (2.0 * eps);
+        let c = eval(&q, *curvature);
+        let scale = c.abs().max(h0.abs()).max(1.0);
+        prop_assert!((c - fd2).abs() < 1e-5 * scale, "{}: curvature {} vs {}", src, c, fd2);
+    }
+}
