@@ -431,7 +431,8 @@ fn emitted_barrier_code_parses_and_is_deterministic() {
 /// The generated dynamics and barriers of two_link compile (with `-D warnings`) in a
 /// scratch crate against elgen-runtime, and `terms` agrees with `Graph::eval` to 1e-12
 /// (relative): both compute the same expressions in the same order, except that the
-/// generated code takes sin/cos from `elgen_runtime::math::sin_cos`.
+/// generated code takes sin/cos from `elgen_runtime::math::sin_cos`. The four barriers
+/// then go into the runtime's `SafetyFilter` with their generated `gains()`.
 #[test]
 fn emitted_barrier_code_compiles_and_matches_the_graph() {
     let (model, sb, barriers) = two_link_barrier_code();
@@ -476,7 +477,20 @@ fn emitted_barrier_code_compiles_and_matches_the_graph() {
             q[0], q[1], qd[0], qd[1]
         ));
     }
-    main.push_str("    assert_eq!(WallBarrier::NAME, \"wall\");\n    assert_eq!(WallBarrier::K0, 600.0);\n}\n");
+    main.push_str(
+        "    assert_eq!(WallBarrier::NAME, \"wall\");\n    assert_eq!(WallBarrier::K0, 600.0);\n\
+         // all four in the runtime's safety filter
+         let mut filter = elgen_runtime::SafetyFilter::new(elgen_runtime::FilterSettings::default()).unwrap()\n\
+             .with_barrier(JointBoxBarrier::new(m), JointBoxBarrier::gains().unwrap()).unwrap()\n\
+             .with_barrier(PrintedWallBarrier::new(m), PrintedWallBarrier::gains().unwrap()).unwrap()\n\
+             .with_barrier(WallBarrier::new(m), WallBarrier::gains().unwrap()).unwrap()\n\
+             .with_barrier(BrakeBarrier::new(m), BrakeBarrier::gains().unwrap()).unwrap();\n\
+         let (q, qd) = (Vector::<2>::new(0.9, 0.3), Vector::<2>::new(1.0, 0.5));\n\
+         let nominal = elgen_runtime::NominalState::evaluate(&m, &q, &qd).unwrap();\n\
+         let out = filter.filter(&nominal, &q, &qd, &Vector::<2>::new(80.0, 20.0), 0.0);\n\
+         assert!(out.tau.iter().all(|x| x.is_finite()));\n\
+         assert_eq!(filter.barrier_names(), [\"joint_box\", \"printed_wall\", \"wall\", \"brake\"]);\n}\n",
+    );
     std::fs::write(dir.join("src/main.rs"), main).unwrap();
 
     let target = Path::new(env!("CARGO_TARGET_TMPDIR")).join("controller-target");

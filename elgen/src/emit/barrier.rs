@@ -72,6 +72,10 @@ fn one(
         .with_params_base(quote!(self.model))
         .emit(&roots, &["q", "qd"]);
     let h = &vals[0];
+    let gains = match &b.roots {
+        BarrierRoots::Position { .. } => quote!(#rt::EcbfGains::second_order(Self::K0, Self::K1)),
+        BarrierRoots::Velocity { .. } => quote!(#rt::EcbfGains::first_order(Self::K0)),
+    };
     let (degree, terms, degree_doc) = match &b.roots {
         BarrierRoots::Position { .. } => {
             let grad = &vals[1..=n];
@@ -132,6 +136,11 @@ fn one(
             /// The barrier over `model`'s parameter values.
             pub fn new(model: #model_ty) -> Self {
                 Self { model }
+            }
+            /// The ECBF gains from the description, for `SafetyFilter::with_barrier`
+            /// (checked at generation, so this is `Ok`).
+            pub fn gains() -> ::core::result::Result<#rt::EcbfGains, #rt::GainError> {
+                #gains
             }
         }
 
