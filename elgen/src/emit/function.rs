@@ -66,7 +66,7 @@ impl<'a> FnEmitter<'a> {
     /// (`q`, `qd`, `qdd`); those the roots do not use are consumed with `let _ = …;` so
     /// the function compiles without warnings.
     pub fn emit(&self, roots: &[Id], args: &[&str]) -> (TokenStream, Vec<TokenStream>) {
-        let live = self.graph.live(roots);
+        let live = self.schedule(roots);
         let live_leaves: BTreeSet<Leaf> = live
             .iter()
             .filter_map(|&id| self.graph.as_leaf(id))
@@ -136,6 +136,44 @@ impl<'a> FnEmitter<'a> {
         }
         let vals = roots.iter().map(|&r| self.operand(r)).collect();
         (stmts, vals)
+    }
+
+    /// The live nodes in the order they are emitted: depth-first from each root in turn,
+    /// operands before the node (a post-order), so a value is computed close to its first
+    /// use instead of in graph-creation order, where the forward pass's values stay live
+    /// across the whole backward pass. Leaves come first. Deterministic: it depends only
+    /// on the graph and the roots.
+    fn schedule(&self, roots: &[Id]) -> Vec<Id> {
+        let live = self.graph.live(roots);
+        let mut order: Vec<Id> = live
+            .iter()
+            .copied()
+            .filter(|&id| matches!(self.graph.node(id), Node::Leaf(_)))
+            .collect();
+        let mut seen: BTreeSet<Id> = order.iter().copied().collect();
+        for &root in roots {
+            // iterative post-order: (node, children pushed?)
+            let mut stack = vec![(root, false)];
+            while let Some((id, expanded)) = stack.pop() {
+                if seen.contains(&id) {
+                    continue;
+                }
+                if expanded {
+                    seen.insert(id);
+                    order.push(id);
+                    continue;
+                }
+                stack.push((id, true));
+                let children: Vec<Id> = self.graph.node(id).children().collect();
+                // push in reverse so the first operand is computed first
+                for c in children.into_iter().rev() {
+                    if !seen.contains(&c) {
+                        stack.push((c, false));
+                    }
+                }
+            }
+        }
+        order
     }
 
     /// The `let`s of the interior nodes, grouped into blocks of at most [`CHUNK`] that
