@@ -28,6 +28,14 @@ pub enum Error {
     /// The model could not be loaded.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A barrier of the description is invalid.
+    #[error("{}: {source}", file.display())]
+    Barrier {
+        /// The description that declares it.
+        file: PathBuf,
+        /// What is wrong.
+        source: crate::barrier::BarrierError,
+    },
     /// An output could not be written.
     #[error("{}: cannot write: {source}", path.display())]
     Write {
@@ -76,6 +84,11 @@ pub struct Generated {
     pub inputs: Vec<PathBuf>,
     /// The emission options used (source name and input hash of the header).
     pub emit_options: EmitOptions,
+    /// The barriers of the description (`[[barrier]]`), emitted after the dynamics as
+    /// `<Name>Barrier` structs implementing `elgen_runtime::Barrier<N>`.
+    pub barriers: Vec<crate::barrier::BarrierSpec>,
+    /// Warnings about the barriers (e.g. a `sqrt` that may not be differentiable).
+    pub warnings: Vec<String>,
 }
 
 /// Builder for a generation run (see the module docs).
@@ -230,9 +243,37 @@ pub fn generate_one(
         type_name: Some(type_name.clone()),
         runtime_path: runtime_path.to_string(),
     };
-    let code = emit_dynamics(&model, &sd, &opts);
+    let mut code = emit_dynamics(&model, &sd, &opts);
     let op_counts = op_counts(&sd);
+    let barriers = match &info.description {
+        Some(file) => crate::description::Description::load(file)?.barrier_specs(),
+        None => Vec::new(),
+    };
+    let mut warnings = Vec::new();
+    if !barriers.is_empty() {
+        let file = info.description.clone().unwrap_or_default();
+        let sb = crate::barrier::derive_barriers(&model, &barriers).map_err(|source| {
+            Error::Barrier {
+                file: file.clone(),
+                source,
+            }
+        })?;
+        for b in &sb.barriers {
+            for w in &b.warnings {
+                warnings.push(format!(
+                    "{}: barrier `{}`: {w}",
+                    file.display(),
+                    b.spec.name
+                ));
+            }
+        }
+        let tokens = crate::emit::barrier::barrier_tokens(&model, &sb, &opts);
+        let file: syn::File = syn::parse2(tokens).expect("emitted barrier tokens form a Rust file");
+        code.push_str(&prettyplease::unparse(&file));
+    }
     Ok(Generated {
+        barriers,
+        warnings,
         emit_options: opts,
         file_name: format!("{}.rs", snake_case(&type_name)),
         type_name,

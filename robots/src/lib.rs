@@ -3,7 +3,7 @@
 //!
 //! | type | source | coordinates |
 //! | --- | --- | --- |
-//! | [`TwoLink`] | `two_link.urdf` + `two_link.elgen.toml` (armature, symbolic masses) | 2 |
+//! | [`TwoLink`] | `two_link.urdf` + `two_link.elgen.toml` (armature, symbolic masses, three barriers) | 2 |
 //! | [`Ur5`] | `ur5_robot.urdf` | 6 |
 //! | [`Panda`] | `panda.urdf`, finger mimic coupled | 8 |
 //! | [`Panda9`] | `panda.urdf`, finger mimic independent (as Pinocchio) | 9 |
@@ -37,4 +37,7 @@ mod generated {
     include!(concat!(env!("OUT_DIR"), "/panda7.rs"));
 }
 
+/// Barriers of `two_link.elgen.toml`: the paper's joint box (eq. 36), its wall as printed
+/// (eq. 37) and the wall as forward kinematics (`1.5 - z(tip)`).
+pub use generated::{JointBoxBarrier, PrintedWallBarrier, WallBarrier};
 pub use generated::{Panda, Panda7, Panda9, TwoLink, Ur5};
