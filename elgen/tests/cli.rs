@@ -101,6 +101,22 @@ fn generates_a_controller_crate_that_builds_and_runs() {
     assert!(out.join("out/positions.svg").is_file());
     let stdout = String::from_utf8_lossy(&status.stdout);
     assert!(stdout.contains("final tracking error"), "{stdout}");
+    // the sidecar's three barriers are in the controller's filter and stay satisfied
+    for name in ["joint_box", "printed_wall", "wall"] {
+        assert!(
+            stdout.contains(&format!("barrier {name}: min h = ")),
+            "{name} reported: {stdout}"
+        );
+    }
+    for line in stdout.lines().filter(|l| l.starts_with("barrier ")) {
+        let v: f64 = line.rsplit("= ").next().unwrap().trim().parse().unwrap();
+        assert!(v >= -1e-6, "{line}");
+    }
+    let controller = std::fs::read_to_string(out.join("src/controller.rs")).unwrap();
+    assert!(
+        controller.contains("WallBarrier::new(nominal)"),
+        "{controller}"
+    );
 }
 
 #[test]
