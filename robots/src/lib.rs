@@ -29,15 +29,31 @@ pub fn path(file: &str) -> std::path::PathBuf {
     std::path::Path::new(ROBOTS_DIR).join(file)
 }
 
-mod generated {
+/// The two-link arm and the barriers of its sidecar.
+pub mod two_link {
     include!(concat!(env!("OUT_DIR"), "/two_link.rs"));
+}
+/// The UR5.
+pub mod ur5 {
     include!(concat!(env!("OUT_DIR"), "/ur5.rs"));
+}
+/// The Panda, finger mimic coupled (8 coordinates).
+pub mod panda {
     include!(concat!(env!("OUT_DIR"), "/panda.rs"));
+}
+/// The Panda as Pinocchio reads it (9 coordinates).
+pub mod panda9 {
     include!(concat!(env!("OUT_DIR"), "/panda9.rs"));
+}
+/// The Panda arm with the fingers locked (7 coordinates).
+pub mod panda7 {
     include!(concat!(env!("OUT_DIR"), "/panda7.rs"));
 }
 
+pub use panda::Panda;
+pub use panda7::Panda7;
+pub use panda9::Panda9;
 /// Barriers of `two_link.elgen.toml`: the paper's joint box (eq. 36), its wall as printed
 /// (eq. 37) and the wall as forward kinematics (`1.5 - z(tip)`).
-pub use generated::{JointBoxBarrier, PrintedWallBarrier, WallBarrier};
-pub use generated::{Panda, Panda7, Panda9, TwoLink, Ur5};
+pub use two_link::{JointBoxBarrier, PrintedWallBarrier, TwoLink, WallBarrier};
+pub use ur5::Ur5;
