@@ -89,6 +89,10 @@ pub struct Generated {
     pub barriers: Vec<crate::barrier::BarrierSpec>,
     /// Warnings about the barriers (e.g. a `sqrt` that may not be differentiable).
     pub warnings: Vec<String>,
+    /// `[controller] robust`: the controller crate uses the robust ECBF-QP variant.
+    pub robust: bool,
+    /// `[controller] torque_limits`: symmetric bounds per coordinate for the filter.
+    pub torque_limits: Option<Vec<f64>>,
 }
 
 /// Builder for a generation run (see the module docs).
@@ -245,9 +249,18 @@ pub fn generate_one(
     };
     let mut code = emit_dynamics(&model, &sd, &opts);
     let op_counts = op_counts(&sd);
-    let barriers = match &info.description {
-        Some(file) => crate::description::Description::load(file)?.barrier_specs(),
-        None => Vec::new(),
+    let description = match &info.description {
+        Some(file) => Some(crate::description::Description::load(file)?),
+        None => None,
+    };
+    let barriers = description
+        .as_ref()
+        .map(|d| d.barrier_specs())
+        .unwrap_or_default();
+    let robust = description.as_ref().is_some_and(|d| d.controller.robust);
+    let torque_limits = match &description {
+        Some(d) => d.torque_limits(&model)?,
+        None => None,
     };
     let mut warnings = Vec::new();
     if !barriers.is_empty() {
@@ -273,6 +286,8 @@ pub fn generate_one(
     }
     Ok(Generated {
         barriers,
+        robust,
+        torque_limits,
         warnings,
         emit_options: opts,
         file_name: format!("{}.rs", snake_case(&type_name)),

@@ -70,6 +70,9 @@ pub struct Description {
     /// `[[barrier]]` entries: safety barriers (see [`Description::barrier_specs`]).
     #[serde(default, rename = "barrier")]
     pub barriers: Vec<BarrierEntry>,
+    /// `[controller]`: how the generated controller crate filters the barriers.
+    #[serde(default)]
+    pub controller: ControllerSection,
     /// The file this description was read from (not part of the TOML).
     #[serde(skip)]
     pub path: PathBuf,
@@ -82,6 +85,91 @@ pub struct ParametersSection {
     /// Selectors of parameters kept symbolic (see [`crate::model::options`]).
     #[serde(default)]
     pub symbolic: Vec<String>,
+}
+
+/// The `[controller]` section: settings of the controller crate the CLI writes.
+///
+/// ```toml
+/// [controller]
+/// robust = true            # tighten each barrier constraint by ‖∇h‖ρ (Assumption 1's bound)
+/// torque_limits = "urdf"   # |τ_i| ≤ the URDF `<limit effort>`; or a list, one per coordinate
+/// ```
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    /// Use the robust ECBF-QP variant (default: the paper's filter).
+    #[serde(default)]
+    pub robust: bool,
+    /// Torque limits enforced by the filter (default: none).
+    #[serde(default)]
+    pub torque_limits: Option<TorqueLimitsEntry>,
+}
+
+/// Torque limits in `[controller]`: `"urdf"` (each joint's `effort`) or one symmetric
+/// bound per coordinate.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum TorqueLimitsEntry {
+    /// `"urdf"`.
+    Source(String),
+    /// `[87.0, 87.0, …]`.
+    Values(Vec<f64>),
+}
+
+impl Description {
+    /// The symmetric torque bounds of `[controller] torque_limits` for `model`, if set.
+    ///
+    /// # Errors
+    /// An unknown source, a list of the wrong length or with a non-positive or non-finite
+    /// entry, or `"urdf"` when a coordinate's joint has no `effort`.
+    pub fn torque_limits(&self, model: &Model) -> Result<Option<Vec<f64>>, ModelError> {
+        let err = |message: String| {
+            desc_err(
+                &self.path,
+                None,
+                Some("controller.torque_limits".into()),
+                message,
+            )
+        };
+        let limits = match &self.controller.torque_limits {
+            None => return Ok(None),
+            Some(TorqueLimitsEntry::Source(s)) if s == "urdf" => model
+                .coordinates
+                .iter()
+                .map(|c| {
+                    model.bodies[c.body]
+                        .limits
+                        .effort
+                        .filter(|e| e.is_finite() && *e > 0.0)
+                        .ok_or_else(|| {
+                            err(format!(
+                                "joint `{}` has no positive `<limit effort>` in the URDF",
+                                c.name
+                            ))
+                        })
+                })
+                .collect::<Result<Vec<f64>, _>>()?,
+            Some(TorqueLimitsEntry::Source(s)) => {
+                return Err(err(format!(
+                    "`{s}`: expected \"urdf\" or a list of numbers"
+                )))
+            }
+            Some(TorqueLimitsEntry::Values(v)) => {
+                if v.len() != model.dof() {
+                    return Err(err(format!(
+                        "{} values for {} coordinates",
+                        v.len(),
+                        model.dof()
+                    )));
+                }
+                if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                    return Err(err(format!("{x}: limits must be positive and finite")));
+                }
+                v.clone()
+            }
+        };
+        Ok(Some(limits))
+    }
 }
 
 /// One `[[barrier]]` entry.

@@ -125,7 +125,10 @@ description = \"Dynamics and NFTSM controller for the {model} model, generated b
             pub use elgen_runtime;
         },
     );
-    let controller = format(&header, controller_tokens(&ty, n, &barrier_types));
+    let controller = format(
+        &header,
+        controller_tokens(&ty, n, &barrier_types, g.robust, g.torque_limits.as_deref()),
+    );
     let example = format(&header, example_tokens(&ty, &opts.crate_name, &g.model));
     vec![
         (PathBuf::from("Cargo.toml"), cargo_toml),
@@ -146,10 +149,28 @@ fn controller_tokens(
     ty: &proc_macro2::Ident,
     n: usize,
     barriers: &[proc_macro2::Ident],
+    robust: bool,
+    torque_limits: Option<&[f64]>,
 ) -> TokenStream {
     let n = proc_macro2::Literal::usize_unsuffixed(n);
     let names: Vec<String> = barriers.iter().map(|b| format!("`{b}`")).collect();
-    let (doc, setup) = if barriers.is_empty() {
+    let limits = match torque_limits {
+        Some(l) => {
+            let l = l.iter().map(|x| super::function::lit(*x));
+            quote!(::core::option::Option::Some(TorqueLimits::symmetric(Vector::from([#(#l),*]))))
+        }
+        None => quote!(::core::option::Option::None),
+    };
+    let variant = if robust {
+        "the robust variant (each constraint tightened by ‖∇h‖ρ, Assumption 1's bound)"
+    } else {
+        "the paper's filter"
+    };
+    let limits_doc = match torque_limits {
+        Some(l) => format!("; torque limits |τ| ≤ {l:?}"),
+        None => String::new(),
+    };
+    let (doc, setup) = if barriers.is_empty() && torque_limits.is_none() {
         (
             String::from("NFTSM on the nominal model (the description declares no barriers, so no safety filter)."),
             quote!(Ok(Filtered::unfiltered(nftsm))),
@@ -157,13 +178,19 @@ fn controller_tokens(
     } else {
         (
             format!(
-                "NFTSM followed by the ECBF-QP safety filter (paper eq. 34) over the description's barriers ({}), \
-                 each with its K = [k0, k1]; the filter uses the nominal model. One barrier is solved in closed \
-                 form, several with clarabel (set up once, updated in place every tick).",
+                "NFTSM followed by the ECBF-QP safety filter (paper eq. 34), {variant}, over the \
+                 description's barriers ({}), each with its K = [k0, k1]{limits_doc}; the filter uses the \
+                 nominal model. One barrier is solved in closed form, several or torque limits with \
+                 clarabel (set up once, updated in place every tick).",
                 names.join(", ")
             ),
             quote! {
-                let filter = SafetyFilter::new(FilterSettings::default())?
+                let settings = FilterSettings {
+                    robust: #robust,
+                    torque_limits: #limits,
+                    ..FilterSettings::default()
+                };
+                let filter = SafetyFilter::new(settings)?
                     #( .with_barrier(crate::#barriers::new(nominal), crate::#barriers::gains()?)? )*;
                 Ok(Filtered::with_filter(nftsm, filter))
             },
@@ -173,7 +200,8 @@ fn controller_tokens(
         //! The tracking controller: the paper's NFTSM around the generated model, with the
         //! description's safety barriers.
 
-        use elgen_runtime::{Filtered, FilterSettings, Nftsm, NftsmGains, SafetyFilter};
+        #[allow(unused_imports)]
+        use elgen_runtime::{Filtered, FilterSettings, Nftsm, NftsmGains, SafetyFilter, TorqueLimits, Vector};
 
         use crate::#ty;
 
