@@ -172,6 +172,24 @@ fn generated_models_match_the_numeric_reference() {
 }
 
 #[test]
+fn generated_forward_dynamics_reports_an_indefinite_mass_matrix() {
+    // unphysical negative masses make M indefinite: a typed error, not NaN
+    let bad = TwoLink {
+        link1_mass: -50.0,
+        link2_mass: -50.0,
+    };
+    let z = Vector::<2>::zeros();
+    match bad.forward_dynamics(&z, &z, &z) {
+        Err(elgen_runtime::DynamicsError::NotPositiveDefinite { q }) => {
+            assert_eq!(q, vec![0.0, 0.0])
+        }
+        other => panic!("expected NotPositiveDefinite, got {other:?}"),
+    }
+    let nan = Vector::<2>::new(f64::NAN, 0.0);
+    assert!(TwoLink::default().forward_dynamics(&nan, &z, &z).is_err());
+}
+
+#[test]
 fn generation_is_deterministic() {
     let dir = elgen_robots::ROBOTS_DIR;
     let run = || {

@@ -44,6 +44,99 @@ impl Default for EmitOptions {
     }
 }
 
+/// Straight-line `q̈ = M⁻¹ (τ − nle)`: an unrolled Cholesky factorization `M = L Lᵀ` that
+/// skips the entries of `L` known to be zero (from exact zeros of `M`, e.g. decoupled
+/// fingers), then the two triangular solves. `m` holds `M`'s entries row-major, `nle` the
+/// values of `C q̇ + G`; `tau` is the function's argument. A pivot that is not positive
+/// returns `DynamicsError::NotPositiveDefinite`, a non-finite result `NonFinite`.
+fn cholesky_solve_tokens(
+    n: usize,
+    m: &[TokenStream],
+    m_zero: &[bool],
+    nle: &[TokenStream],
+    rt: &syn::Path,
+) -> TokenStream {
+    let l = |i: usize, j: usize| format_ident!("l{}_{}", i, j);
+    let inv = |j: usize| format_ident!("inv{}", j);
+    let mut nonzero = vec![vec![false; n]; n];
+    let mut out = TokenStream::new();
+    for j in 0..n {
+        // diagonal
+        let mjj = &m[j * n + j];
+        let mut d = quote!(#mjj);
+        for k in 0..j {
+            if nonzero[j][k] {
+                let ljk = l(j, k);
+                d = quote!(#d - #ljk * #ljk);
+            }
+        }
+        let (ljj, ij) = (l(j, j), inv(j));
+        out.extend(quote! {
+            let #ljj = #d;
+            if !(#ljj > 0.0) {
+                return ::core::result::Result::Err(#rt::DynamicsError::NotPositiveDefinite {
+                    q: q.iter().copied().collect(),
+                });
+            }
+            let #ljj = #ljj.sqrt();
+            let #ij = 1.0 / #ljj;
+        });
+        nonzero[j][j] = true;
+        for i in j + 1..n {
+            let products: Vec<usize> = (0..j).filter(|&k| nonzero[i][k] && nonzero[j][k]).collect();
+            if m_zero[i * n + j] && products.is_empty() {
+                continue;
+            }
+            let mij = &m[i * n + j];
+            let mut e = quote!(#mij);
+            for k in products {
+                let (lik, ljk) = (l(i, k), l(j, k));
+                e = quote!(#e - #lik * #ljk);
+            }
+            let lij = l(i, j);
+            out.extend(quote!(let #lij = (#e) * #ij;));
+            nonzero[i][j] = true;
+        }
+    }
+    // L y = τ − nle
+    let y = |i: usize| format_ident!("y{}", i);
+    for i in 0..n {
+        let b = &nle[i];
+        let mut e = quote!(tau[#i] - #b);
+        for k in 0..i {
+            if nonzero[i][k] {
+                let (lik, yk) = (l(i, k), y(k));
+                e = quote!(#e - #lik * #yk);
+            }
+        }
+        let (yi, ii) = (y(i), inv(i));
+        out.extend(quote!(let #yi = (#e) * #ii;));
+    }
+    // Lᵀ x = y
+    let x = |i: usize| format_ident!("a{}", i);
+    for i in (0..n).rev() {
+        let yi = y(i);
+        let mut e = quote!(#yi);
+        for k in i + 1..n {
+            if nonzero[k][i] {
+                let (lki, xk) = (l(k, i), x(k));
+                e = quote!(#e - #lki * #xk);
+            }
+        }
+        let (xi, ii) = (x(i), inv(i));
+        out.extend(quote!(let #xi = (#e) * #ii;));
+    }
+    let xs = (0..n).map(x);
+    let xs2 = (0..n).map(x);
+    quote! {
+        #out
+        if !(true #( && #xs.is_finite() )*) {
+            return ::core::result::Result::Err(#rt::DynamicsError::NonFinite { what: "forward dynamics q̈" });
+        }
+        ::core::result::Result::Ok(#rt::nalgebra::SVector::<f64, #n>::from([#(#xs2),*]))
+    }
+}
+
 /// `two_link` → `TwoLink`, `ur5` → `Ur5`; always a valid Rust type name.
 pub fn type_name_for(model_name: &str) -> String {
     let mut out = String::new();
@@ -185,6 +278,18 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
             }
         })
     };
+    let fdyn = {
+        let mut roots = sd.mass_matrix.clone();
+        roots.extend(&sd.nonlinear_effects);
+        let (body, vals) = emit(&roots, &["q", "qd"]);
+        let zero: Vec<bool> = sd
+            .mass_matrix
+            .iter()
+            .map(|&id| sd.graph.as_const(id) == Some(0.0))
+            .collect();
+        let solve = cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], &rt);
+        quote!({ #body #solve })
+    };
     let frame_arms = sd.frames.iter().enumerate().map(|(k, (r, p))| {
         let mut roots: Vec<crate::sym::Id> = r.to_vec();
         roots.extend(p);
@@ -244,6 +349,12 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
             fn inverse_dynamics(&self, q: &#vec_n, qd: &#vec_n, qdd: &#vec_n) -> #vec_n #tau
             fn nonlinear_effects(&self, q: &#vec_n, qd: &#vec_n) -> #vec_n #nle
             fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n_lit> #terms
+            fn forward_dynamics(
+                &self,
+                q: &#vec_n,
+                qd: &#vec_n,
+                tau: &#vec_n,
+            ) -> ::core::result::Result<#vec_n, #rt::DynamicsError> #fdyn
             fn kinetic_energy(&self, q: &#vec_n, qd: &#vec_n) -> f64 #ke
             fn potential_energy(&self, q: &#vec_n) -> f64 #pe
             fn frame_names(&self) -> &'static [&'static str] {
