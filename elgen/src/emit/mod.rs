@@ -314,6 +314,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
             #(#fields)*
         }
 
+        #[allow(clippy::derivable_impls)]
         impl ::core::default::Default for #ty {
             fn default() -> Self {
                 #ty { #(#defaults)* }
