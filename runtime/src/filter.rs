@@ -17,7 +17,9 @@
 //! # Solution paths
 //! - The nominal torque satisfies everything: returned unchanged
 //!   ([`FilterStatus::Unconstrained`], no solve).
-//! - One barrier, no torque limits: the closed-form projection onto a half-space,
+//! - One or two barriers, no torque limits: the closed-form projection onto a half-space
+//!   (two: enumeration of the active sets, the exact QP solution; clarabel only when the
+//!   two constraints are parallel or jointly infeasible),
 //!   `u = τ + max(0, −(a·τ + b)) a / ‖a‖²`.
 //! - Otherwise: clarabel. Its solver is set up once (on the first tick that needs it) and
 //!   updated in place (`update_q`, `update_A`, `update_b`) on every later tick.
@@ -535,7 +537,61 @@ impl<const N: usize> SafetyFilter<N> {
                 max_slack,
             };
         }
+        if closed_form && self.barriers.len() == 2 {
+            if let Some(u) = self.two_constraint_projection(tau_nominal) {
+                let max_slack = self.finish(&u);
+                let active = self.report.iter().filter(|r| r.active).count();
+                return FilterOutput {
+                    tau: u,
+                    status: FilterStatus::Projected,
+                    qp: QpStatus::ClosedForm,
+                    active,
+                    max_slack,
+                };
+            }
+        }
         self.solve_qp(tau_nominal).unwrap_or_else(|| fallback(self))
+    }
+
+    /// The exact solution of `min ½‖u − τ‖²` s.t. `a_i·u + b_i ≥ 0` for two constraints,
+    /// by enumerating the active sets (KKT conditions of the convex QP): project onto one
+    /// constraint when that satisfies the other, else onto both (the 2×2 Gram system) when
+    /// both multipliers are non-negative. `None` when neither applies (parallel or
+    /// infeasible constraints): the caller then solves with clarabel, which also handles
+    /// the relaxed fallback.
+    fn two_constraint_projection(&self, tau: &Vector<N>) -> Option<Vector<N>> {
+        let ((a1, b1), (a2, b2)) = (self.rows[0], self.rows[1]);
+        let (v1, v2) = (-(a1.dot(tau) + b1), -(a2.dot(tau) + b2));
+        let (g11, g12, g22) = (a1.norm_squared(), a1.dot(&a2), a2.norm_squared());
+        let tol = |b: f64| self.settings.active_tolerance * (1.0 + b.abs());
+        let ok = |u: &Vector<N>| u.iter().all(|x| x.is_finite());
+        // one constraint active
+        if v1 > 0.0 && g11 > 0.0 {
+            let u = tau + a1 * (v1 / g11);
+            if a2.dot(&u) + b2 >= -tol(b2) && ok(&u) {
+                return Some(u);
+            }
+        }
+        if v2 > 0.0 && g22 > 0.0 {
+            let u = tau + a2 * (v2 / g22);
+            if a1.dot(&u) + b1 >= -tol(b1) && ok(&u) {
+                return Some(u);
+            }
+        }
+        // both active: [g11 g12; g12 g22] λ = v, λ ≥ 0
+        let det = g11 * g22 - g12 * g12;
+        if !(det > 1e-12 * g11 * g22) {
+            return None;
+        }
+        let l1 = (g22 * v1 - g12 * v2) / det;
+        let l2 = (g11 * v2 - g12 * v1) / det;
+        if l1 >= 0.0 && l2 >= 0.0 {
+            let u = tau + a1 * l1 + a2 * l2;
+            if ok(&u) {
+                return Some(u);
+            }
+        }
+        None
     }
 
     /// Fills slacks and active flags for the returned torque; returns the largest slack.

@@ -381,3 +381,60 @@ fn closed_loop_infeasible_ticks_are_reported() {
         0
     );
 }
+
+/// Two constraints without torque limits: the active-set enumeration returns clarabel's
+/// solution (to its tolerance) on random states and torques, covering the one-active and
+/// both-active cases.
+#[test]
+fn two_constraint_closed_form_matches_clarabel() {
+    let make = |backend| {
+        SafetyFilter::new(FilterSettings {
+            backend,
+            ..Default::default()
+        })
+        .unwrap()
+        .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
+        .unwrap()
+        .with_barrier(PrintedWall::paper(), EcbfGains::paper())
+        .unwrap()
+    };
+    let (mut cf, mut qp) = (make(Backend::Auto), make(Backend::Clarabel));
+    let mut seed = 7u64;
+    let mut rnd = |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let (mut closed, mut both) = (0, 0);
+    for _ in 0..4000 {
+        let q = Vector::<2>::new(rnd(-1.0, 1.0), rnd(-2.0, 2.0));
+        let qd = Vector::<2>::new(rnd(-2.0, 2.0), rnd(-2.0, 2.0));
+        let tau = Vector::<2>::new(rnd(-150.0, 150.0), rnd(-150.0, 150.0));
+        let n = NominalState::evaluate(&TwoLink::paper_nominal(), &q, &qd).unwrap();
+        let a = cf.filter(&n, &q, &qd, &tau, 0.0);
+        let b = qp.filter(&n, &q, &qd, &tau, 0.0);
+        assert!(a.tau.iter().all(|x| x.is_finite()));
+        if a.qp == QpStatus::ClosedForm {
+            closed += 1;
+            both += usize::from(a.active == 2);
+            assert_eq!(
+                b.status,
+                FilterStatus::Projected,
+                "clarabel finds the problem feasible"
+            );
+            // clarabel's interior-point tolerance (1e-8 relative) sets the agreement
+            assert!(
+                (a.tau - b.tau).norm() <= 1e-5 * (1.0 + tau.norm()),
+                "{} vs {}",
+                a.tau,
+                b.tau
+            );
+        }
+    }
+    eprintln!("closed form on {closed} of 4000 ticks ({both} with both constraints active)");
+    assert!(
+        closed > 200 && both > 10,
+        "both closed-form cases are exercised: {closed}, {both}"
+    );
+}
