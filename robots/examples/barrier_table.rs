@@ -186,7 +186,7 @@ fn two_link(rows: &mut Vec<Row>) -> f64 {
         format!("{} ticks", paper.free.len()),
     );
     push(
-        "step, box + printed wall: filter active (clarabel, 2 rows)",
+        "step, box + printed wall: filter active (2 rows: closed-form active sets)",
         time_step(&mut step, &paper.active, Some(FilterStatus::Projected)),
         format!("{} ticks", paper.active.len()),
     );
