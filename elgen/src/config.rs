@@ -226,7 +226,7 @@ pub fn generate_one(
     runtime_path: &str,
 ) -> Result<Generated, Error> {
     let (model, info) = load_model(path, overrides)?;
-    let mut inputs = vec![info.urdf.clone()];
+    let mut inputs: Vec<PathBuf> = info.urdf.iter().cloned().collect();
     inputs.extend(info.description.clone());
     let mut bytes = Vec::new();
     for f in &inputs {

@@ -315,7 +315,10 @@ fn info(args: &ModelArgs) -> Result<(), Failure> {
         model.bodies.len(),
         model.frames.len()
     );
-    println!("  urdf: {}", info.urdf.display());
+    match &info.urdf {
+        Some(u) => println!("  urdf: {}", u.display()),
+        None => println!("  defined by its Lagrangian (no URDF)"),
+    }
     if let Some(d) = &info.description {
         println!(
             "  description: {}{}",
@@ -326,12 +329,14 @@ fn info(args: &ModelArgs) -> Result<(), Failure> {
     println!("  gravity: {:?}", model.gravity);
     println!("coordinates:");
     for (i, c) in model.coordinates.iter().enumerate() {
-        let b = &model.bodies[c.body];
-        let lim = match (b.limits.lower, b.limits.upper) {
+        let lim = match (c.limits.lower, c.limits.upper) {
             (Some(a), Some(u)) => format!(" [{a}, {u}]"),
             _ => String::new(),
         };
-        println!("  {i}: {} ({:?}, axis {:?}){lim}", c.name, b.kind, b.axis);
+        match c.body.map(|b| &model.bodies[b]) {
+            Some(b) => println!("  {i}: {} ({:?}, axis {:?}){lim}", c.name, b.kind, b.axis),
+            None => println!("  {i}: {}{lim}", c.name),
+        }
     }
     let followers: Vec<String> = model
         .bodies
@@ -434,17 +439,32 @@ fn eval(
             })?;
         values[i] = v;
     }
-    let num = Numeric::with_parameters(&model, values);
-    let m = num.mass_matrix(&q);
-    let c = num.coriolis_matrix(&q, &qd);
-    let rows = |mat: &elgen::derive::Mat<f64>| -> Vec<Vec<f64>> {
-        (0..n)
-            .map(|i| (0..n).map(|j| *mat.get(i, j)).collect())
-            .collect()
+    // URDF models: the numeric recursive algorithms (no derivation needed); systems
+    // given by their Lagrangian: the derived expression graph, evaluated.
+    let (m, c, cqd, g, tau) = if model.lagrangian.is_none() {
+        let num = Numeric::with_parameters(&model, values);
+        let flat = |mat: &elgen::derive::Mat<f64>| mat.entries().to_vec();
+        (
+            flat(&num.mass_matrix(&q)),
+            flat(&num.coriolis_matrix(&q, &qd)),
+            num.coriolis_times_qd(&q, &qd),
+            num.gravity(&q),
+            qdd.as_ref().map(|a| num.inverse_dynamics(&q, &qd, a)),
+        )
+    } else {
+        let sd = elgen::derive::symbolic::derive_all(&model);
+        let zero = vec![0.0; n];
+        let env = elgen::sym::Env::new(&q, &qd, qdd.as_deref().unwrap_or(&zero), &values);
+        let ev = |roots: &[elgen::sym::Id]| sd.graph.eval(roots, &env);
+        (
+            ev(&sd.mass_matrix),
+            ev(&sd.coriolis_matrix),
+            ev(&sd.coriolis_times_qd),
+            ev(&sd.gravity),
+            qdd.as_ref().map(|_| ev(&sd.inverse_dynamics)),
+        )
     };
-    let cqd = num.coriolis_times_qd(&q, &qd);
-    let g = num.gravity(&q);
-    let tau = qdd.as_ref().map(|a| num.inverse_dynamics(&q, &qd, a));
+    let rows = |flat: &[f64]| -> Vec<Vec<f64>> { flat.chunks(n).map(|r| r.to_vec()).collect() };
     if json {
         let mut obj = serde_json::json!({
             "joints": model.coordinates.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),

@@ -11,6 +11,7 @@
 //! generalized coordinates through the coupling `q_joint = k q_coord + c` of
 //! [`crate::model::Drive`]: `M = Kᵀ M_joint K`, `τ = Kᵀ τ_joint`.
 
+pub mod lagrangian;
 pub mod numeric;
 pub mod spatial;
 pub mod symbolic;

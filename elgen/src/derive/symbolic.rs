@@ -137,7 +137,19 @@ impl SymbolicDynamics {
 /// assert_eq!(sd.graph.as_const(sd.mass_matrix[0]), Some(2.0));
 /// assert!(sd.op_count(Output::Gravity).total() <= 2);
 /// ```
+///
+/// A system given by its Lagrangian ([`Model::lagrangian`]) is derived by
+/// [`super::lagrangian::derive_lagrangian`]; its expressions were checked when the
+/// description was read, so this cannot fail for a model from
+/// [`crate::description`] (a hand-built one that fails the checks panics here: call
+/// `derive_lagrangian` to get the error).
 pub fn derive_all(model: &Model) -> SymbolicDynamics {
+    if model.lagrangian.is_some() {
+        return match super::lagrangian::derive_lagrangian(model) {
+            Ok(sd) => sd,
+            Err(e) => panic!("derive_all: the Lagrangian model does not pass its checks: {e}"),
+        };
+    }
     let n = model.dof();
     let ctx = SymContext::new();
     let q: Vec<Sym> = (0..n).map(|i| ctx.q(i)).collect();

@@ -39,15 +39,18 @@ fn two_link(m1: f64, m2: f64) -> Model {
         coordinates: vec![
             Coordinate {
                 name: "j1".into(),
-                body: 0,
+                body: Some(0),
+                limits: Limits::default(),
             },
             Coordinate {
                 name: "j2".into(),
-                body: 1,
+                body: Some(1),
+                limits: Limits::default(),
             },
         ],
         parameters: vec![],
         gravity: [0.0, 0.0, -9.81],
+        lagrangian: None,
     }
 }
 

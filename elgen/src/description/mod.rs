@@ -1,6 +1,10 @@
-//! The elgen description format (TOML): what a URDF cannot say.
+//! The elgen description format (TOML): what a URDF cannot say, or a whole system given by
+//! its Lagrangian.
 //!
-//! A description either stands alone and names its URDF (`urdf = "robot.urdf"`,
+//! A description either defines its system itself — generalized coordinates, parameters
+//! with defaults, and the Lagrangian as energies, bodies whose placements are expressions
+//! of `q`, or explicit `M`/`V`/`G` (see [`lagrangian`] for those sections) — or it stands
+//! alone and names its URDF (`urdf = "robot.urdf"`,
 //! relative to the TOML file), or is a *sidecar*: `foo.elgen.toml` beside `foo.urdf`,
 //! picked up automatically by [`load_with_sidecar`] (the `urdf` key may then be omitted;
 //! if given it must name that same URDF).
@@ -36,10 +40,16 @@
 //! Options given by the caller (say, from the command line) are layered on top of the
 //! file's with [`ModelOptions::merged_with`].
 
+pub mod lagrangian;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+
+pub use lagrangian::{
+    BodyEntry, CoordinateEntry, CoordinateTable, ExprText, FrameEntry, LagrangianSection,
+};
 
 use crate::model::error::{Line, ModelError};
 use crate::model::options::{MimicMode, ModelOptions};
@@ -49,9 +59,27 @@ use crate::model::{urdf, Model};
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Description {
+    /// Name of a system defined by its Lagrangian (default: the file name's stem).
+    #[serde(default)]
+    pub name: Option<String>,
     /// The URDF, relative to the description file (see [`Description::urdf_path`]).
     #[serde(default)]
     pub urdf: Option<PathBuf>,
+    /// Generalized coordinates of a system defined by its Lagrangian, in order.
+    #[serde(default)]
+    pub coordinates: Vec<CoordinateEntry>,
+    /// `[lagrangian]`: `T`, `V`, or explicit `M`, `G`.
+    #[serde(default)]
+    pub lagrangian: Option<LagrangianSection>,
+    /// `[[body]]` entries: point masses and rigid bodies placed by expressions.
+    #[serde(default, rename = "body")]
+    pub bodies: Vec<BodyEntry>,
+    /// `[[frame]]` entries: further named placements.
+    #[serde(default, rename = "frame")]
+    pub frames: Vec<FrameEntry>,
+    /// States at which a Lagrangian system's `M` and `G` are checked.
+    #[serde(default)]
+    pub samples: Option<Vec<Vec<f64>>>,
     /// Gravity in the base frame [m/s²].
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
@@ -78,13 +106,88 @@ pub struct Description {
     pub path: PathBuf,
 }
 
-/// The `[parameters]` section.
+/// The `[parameters]` section: for a URDF, `symbolic = [selectors]`; for a system
+/// defined by its Lagrangian, one entry per parameter with its default value,
+/// `m = 1.0` or `m = { value = 1.0, doc = "bob mass [kg]" }` (in file order).
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "toml::Table")]
 pub struct ParametersSection {
     /// Selectors of parameters kept symbolic (see [`crate::model::options`]).
-    #[serde(default)]
     pub symbolic: Vec<String>,
+    /// Parameters of a Lagrangian system, in order.
+    pub values: Vec<ParameterEntry>,
+}
+
+/// One parameter of a Lagrangian system.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterEntry {
+    /// Name (a field of the generated struct).
+    pub name: String,
+    /// Default value.
+    pub value: f64,
+    /// Description with unit, for the generated docs.
+    pub doc: Option<String>,
+}
+
+impl TryFrom<toml::Table> for ParametersSection {
+    type Error = String;
+    fn try_from(t: toml::Table) -> Result<Self, String> {
+        let mut out = ParametersSection::default();
+        for (k, v) in t {
+            let num = |v: &toml::Value| match v {
+                toml::Value::Float(x) => Some(*x),
+                toml::Value::Integer(i) => Some(*i as f64),
+                _ => None,
+            };
+            if k == "symbolic" {
+                let arr = v
+                    .as_array()
+                    .ok_or("`symbolic` must be a list of selectors such as \"link1.mass\"")?;
+                for s in arr {
+                    out.symbolic.push(
+                        s.as_str()
+                            .ok_or("`symbolic` must be a list of strings")?
+                            .to_string(),
+                    );
+                }
+                continue;
+            }
+            let (value, doc) = match &v {
+                toml::Value::Table(tab) => {
+                    if let Some(bad) = tab.keys().find(|x| *x != "value" && *x != "doc") {
+                        return Err(format!(
+                            "parameter `{k}`: unknown key `{bad}` (expected value, doc)"
+                        ));
+                    }
+                    let value = tab
+                        .get("value")
+                        .and_then(num)
+                        .ok_or(format!("parameter `{k}`: `value` must be a number"))?;
+                    let doc = match tab.get("doc") {
+                        None => None,
+                        Some(d) => Some(
+                            d.as_str()
+                                .ok_or(format!("parameter `{k}`: `doc` must be a string"))?
+                                .to_string(),
+                        ),
+                    };
+                    (value, doc)
+                }
+                other => (
+                    num(other).ok_or(format!(
+                        "parameter `{k}`: expected a number or {{ value = …, doc = \"…\" }}"
+                    ))?,
+                    None,
+                ),
+            };
+            out.values.push(ParameterEntry {
+                name: k,
+                value,
+                doc,
+            });
+        }
+        Ok(out)
+    }
 }
 
 /// The `[controller]` section: settings of the controller crate the CLI writes.
@@ -137,8 +240,7 @@ impl Description {
                 .coordinates
                 .iter()
                 .map(|c| {
-                    model.bodies[c.body]
-                        .limits
+                    c.limits
                         .effort
                         .filter(|e| e.is_finite() && *e > 0.0)
                         .ok_or_else(|| {
@@ -213,8 +315,8 @@ pub enum SnapSetting {
 /// What was loaded, for the caller to report (e.g. the CLI saying it used a sidecar).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadInfo {
-    /// The URDF read.
-    pub urdf: PathBuf,
+    /// The URDF read (`None` for a system defined by its Lagrangian).
+    pub urdf: Option<PathBuf>,
     /// The description file used, if any (a sidecar or the file given).
     pub description: Option<PathBuf>,
     /// Whether that description was picked up automatically as a sidecar.
@@ -223,7 +325,12 @@ pub struct LoadInfo {
     pub options: ModelOptions,
 }
 
-fn desc_err(file: &Path, line: Option<u32>, key: Option<String>, message: String) -> ModelError {
+pub(crate) fn desc_err(
+    file: &Path,
+    line: Option<u32>,
+    key: Option<String>,
+    message: String,
+) -> ModelError {
     ModelError::Description {
         file: file.to_path_buf(),
         line: Line(line),
@@ -374,13 +481,32 @@ impl Description {
     }
 
     /// Loads the URDF this description names, with its options and then `overrides`.
+    ///
+    /// A description that defines its system by a Lagrangian ([`Description::is_lagrangian`])
+    /// is read into a model without a kinematic tree, its expressions built and checked
+    /// (see [`crate::derive::lagrangian`]).
     pub fn load_model(&self, overrides: &ModelOptions) -> Result<(Model, LoadInfo), ModelError> {
+        if self.is_lagrangian() {
+            return self.load_lagrangian(overrides);
+        }
+        if !self.parameters.values.is_empty() {
+            return Err(desc_err(
+                &self.path,
+                None,
+                Some(format!("parameters.{}", self.parameters.values[0].name)),
+                "parameter values belong to a system defined by its Lagrangian (with \
+                 coordinates); for a URDF list the symbolic ones: symbolic = [\"link.mass\"]"
+                    .into(),
+            ));
+        }
         let Some(urdf_path) = self.urdf_path() else {
             return Err(desc_err(
                 &self.path,
                 None,
                 Some("urdf".into()),
-                "missing: name the URDF file (relative to this description)".into(),
+                "missing: name the URDF file (relative to this description), or define the \
+                 system by its Lagrangian (coordinates, [lagrangian], [[body]])"
+                    .into(),
             ));
         };
         self.load_model_from(&urdf_path, overrides, false)
@@ -397,7 +523,7 @@ impl Description {
         Ok((
             model,
             LoadInfo {
-                urdf: urdf_path.to_path_buf(),
+                urdf: Some(urdf_path.to_path_buf()),
                 description: Some(self.path.clone()),
                 sidecar,
                 options,
@@ -434,7 +560,7 @@ pub fn load_with_sidecar(
         return Ok((
             model,
             LoadInfo {
-                urdf: urdf_path.to_path_buf(),
+                urdf: Some(urdf_path.to_path_buf()),
                 description: None,
                 sidecar: false,
                 options: overrides.clone(),

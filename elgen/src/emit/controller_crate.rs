@@ -239,7 +239,7 @@ fn example_tokens(ty: &proc_macro2::Ident, crate_name: &str, model: &Model) -> T
         .coordinates
         .iter()
         .map(|c| {
-            let l = &model.bodies[c.body].limits;
+            let l = &c.limits;
             match (l.lower, l.upper) {
                 (Some(a), Some(b)) if a.is_finite() && b.is_finite() => 0.5 * (a + b),
                 _ => 0.0,
@@ -250,7 +250,7 @@ fn example_tokens(ty: &proc_macro2::Ident, crate_name: &str, model: &Model) -> T
         .coordinates
         .iter()
         .map(|c| {
-            let l = &model.bodies[c.body].limits;
+            let l = &c.limits;
             let range = match (l.lower, l.upper) {
                 (Some(a), Some(b)) if a.is_finite() && b.is_finite() => b - a,
                 _ => 1.0,

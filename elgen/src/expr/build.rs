@@ -47,6 +47,9 @@ pub struct Scope<'m> {
     q: Vec<Sym>,
     /// Origin of each frame in the base frame, computed on first use.
     origins: RefCell<Option<Vec<[Sym; 3]>>>,
+    /// Whether `x(…)`, `y(…)`, `z(…)`, `dist(…)` may be used (not inside the expressions
+    /// that define the frames of a Lagrangian system).
+    frames_allowed: std::cell::Cell<bool>,
 }
 
 /// A built expression and the warnings about it.
@@ -67,12 +70,34 @@ impl<'m> Scope<'m> {
     /// A scope over the graph of `ctx` (e.g. one already holding the dynamics).
     pub fn with_context(model: &'m Model, ctx: SymContext) -> Self {
         let q = (0..model.dof()).map(|i| ctx.q(i)).collect();
+        Scope::with_coordinates(model, ctx, q)
+    }
+
+    /// A scope in which the coordinates stand for the given values (one per coordinate)
+    /// instead of the leaves `q_i`: building `G(q)` with `q_i ↦ s·q_i`, say.
+    pub fn with_coordinates(model: &'m Model, ctx: SymContext, q: Vec<Sym>) -> Self {
+        assert_eq!(q.len(), model.dof(), "one value per coordinate");
         Scope {
             model,
             ctx,
             q,
             origins: RefCell::new(None),
+            frames_allowed: std::cell::Cell::new(true),
         }
+    }
+
+    /// Build `e` with the forward-kinematics functions disabled (they are an error): for
+    /// the expressions that define the frames themselves.
+    pub fn build_without_frames(&self, e: &Expr) -> Result<Built, ExprError> {
+        let before = self.frames_allowed.replace(false);
+        let r = self.build(e);
+        self.frames_allowed.set(before);
+        r
+    }
+
+    /// The value of coordinate `i` in this scope.
+    pub fn coordinate(&self, i: usize) -> &Sym {
+        &self.q[i]
     }
 
     /// The graph's context.
@@ -110,7 +135,10 @@ impl<'m> Scope<'m> {
                 format!("qdd1..qdd{n}"),
             ]),
         }
-        v.extend(self.model.coordinates.iter().map(|c| c.name.clone()));
+        for c in &self.model.coordinates {
+            v.push(c.name.clone());
+            v.push(format!("{}_dot", c.name));
+        }
         v.extend(self.model.parameters.iter().map(|p| p.name.clone()));
         v.push("pi".into());
         v
@@ -120,15 +148,40 @@ impl<'m> Scope<'m> {
         self.model.frames.iter().map(|f| f.name.clone()).collect()
     }
 
-    fn origin(&self, frame: usize) -> [Sym; 3] {
-        let mut o = self.origins.borrow_mut();
-        let all = o.get_or_insert_with(|| {
-            frame_poses(self.model, &self.q)
+    fn origin(&self, frame: usize, column: usize) -> Result<[Sym; 3], ExprError> {
+        if !self.frames_allowed.get() {
+            return Err(ExprError::new(
+                column,
+                ErrorKind::Misused {
+                    name: self.model.frames[frame].name.clone(),
+                    what: "frame inside the definition of a body or frame: write the \
+                           position in terms of the coordinates"
+                        .into(),
+                },
+            ));
+        }
+        if let Some(o) = self.origins.borrow().as_ref() {
+            return Ok(o[frame].clone());
+        }
+        let all: Vec<[Sym; 3]> = match &self.model.lagrangian {
+            None => frame_poses(self.model, &self.q)
                 .into_iter()
                 .map(|(_, p)| p.0)
-                .collect()
-        });
-        all[frame].clone()
+                .collect(),
+            Some(sys) => (0..self.model.frames.len())
+                .map(|f| {
+                    let p = sys.placement(f).expect("one placement per frame");
+                    let mut out = [Sym::Const(0.0), Sym::Const(0.0), Sym::Const(0.0)];
+                    for (k, src) in p.position.iter().enumerate() {
+                        out[k] = self.build_without_frames(&src.expr)?.value;
+                    }
+                    Ok(out)
+                })
+                .collect::<Result<_, ExprError>>()?,
+        };
+        let r = all[frame].clone();
+        *self.origins.borrow_mut() = Some(all);
+        Ok(r)
     }
 
     /// The leaf a name stands for.
@@ -145,7 +198,7 @@ impl<'m> Scope<'m> {
                     if let Ok(i) = digits.parse::<usize>() {
                         if (1..=n).contains(&i) && !digits.starts_with('0') {
                             return Ok(match order {
-                                0 => self.ctx.q(i - 1),
+                                0 => self.q[i - 1].clone(),
                                 1 => self.ctx.qd(i - 1),
                                 _ => self.ctx.qdd(i - 1),
                             });
@@ -156,7 +209,18 @@ impl<'m> Scope<'m> {
             }
         }
         if let Some(i) = self.model.coordinates.iter().position(|c| c.name == name) {
-            return Ok(self.ctx.q(i));
+            return Ok(self.q[i].clone());
+        }
+        for (suffix, order) in [("_ddot", 2), ("_dot", 1)] {
+            if let Some(base) = name.strip_suffix(suffix) {
+                if let Some(i) = self.model.coordinates.iter().position(|c| c.name == base) {
+                    return Ok(if order == 1 {
+                        self.ctx.qd(i)
+                    } else {
+                        self.ctx.qdd(i)
+                    });
+                }
+            }
         }
         if let Some(i) = self.model.parameters.iter().position(|p| p.name == name) {
             return Ok(self.ctx.param(i));
@@ -331,13 +395,13 @@ impl<'m> Scope<'m> {
                     "y" => 1,
                     _ => 2,
                 };
-                Ok(self.origin(f)[k].clone())
+                Ok(self.origin(f, column)?[k].clone())
             }
             "dist" => {
                 arity(2)?;
                 let fa = self.frame_arg(name, 1, &args[0])?;
                 let fb = self.frame_arg(name, 2, &args[1])?;
-                let (pa, pb) = (self.origin(fa), self.origin(fb));
+                let (pa, pb) = (self.origin(fa, column)?, self.origin(fb, column)?);
                 let mut s = Sym::Const(0.0);
                 for k in 0..3 {
                     let d = pa[k].clone() - pb[k].clone();

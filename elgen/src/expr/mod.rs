@@ -22,7 +22,8 @@
 //!
 //! - `q1 … qn`: coordinates, 1-based as in the paper (`q1` is [`Leaf::Q`](crate::sym::Leaf::Q)`(0)`),
 //!   or a coordinate's joint name (`joint1`);
-//! - `qd1 … qdn` or `qdot1 … qdotn`: velocities; `qdd1 …`: accelerations (the language
+//! - `qd1 … qdn` or `qdot1 … qdotn`, or a coordinate's name with `_dot` (`theta_dot`):
+//!   velocities; `qdd1 …` or `…_ddot`: accelerations (the language
 //!   has them so that a barrier using one gets a clear error from
 //!   [`crate::barrier`] rather than "unknown name");
 //! - model parameters by name (`link2_mass`), runtime inputs of the generated code;

@@ -1,6 +1,10 @@
 //! The multibody model: a fixed-base kinematic tree of rigid bodies, read from a URDF
 //! (see [`urdf`]) or built directly.
 //!
+//! A model is either a kinematic tree (read from a URDF) or a system given directly by its
+//! Lagrangian ([`lagrangian`], read from a description); both feed the same derivation
+//! and emission.
+//!
 //! Reading: [`urdf::load`] / [`urdf::from_str`] with [`ModelOptions`] (gravity, armature,
 //! symbolic parameters, mimic mode, locked joints, snapping); errors are [`ModelError`].
 //! The TOML description and the automatic `*.elgen.toml` sidecar are in
@@ -23,6 +27,7 @@
 //!   `q_j = k q_i + c`; a locked joint stays at a constant value. Both keep their body.
 
 pub mod error;
+pub mod lagrangian;
 pub mod options;
 pub mod urdf;
 
@@ -191,10 +196,12 @@ pub struct Frame {
 /// A generalized coordinate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Coordinate {
-    /// Name (the joint's name).
+    /// Name (the joint's name, or the description's coordinate name).
     pub name: String,
-    /// Body whose joint it is.
-    pub body: usize,
+    /// Body whose joint it is (`None` for a system given by its Lagrangian).
+    pub body: Option<usize>,
+    /// Limits (the URDF joint's `<limit>`, or the description's).
+    pub limits: Limits,
 }
 
 /// A fixed-base multibody model.
@@ -212,6 +219,10 @@ pub struct Model {
     pub parameters: Vec<Parameter>,
     /// Gravity acceleration in the base frame [m/s²].
     pub gravity: [f64; 3],
+    /// For a system given by its Lagrangian (a description with `[lagrangian]` or
+    /// `[[body]]` sections) instead of a kinematic tree: its expressions. `bodies` is then
+    /// empty and [`Model::frames`] lists the description's bodies and frames.
+    pub lagrangian: Option<Box<lagrangian::LagrangianSystem>>,
 }
 
 impl Model {

@@ -929,6 +929,7 @@ impl<'a> Reader<'a> {
             coordinates,
             parameters,
             gravity: g,
+            lagrangian: None,
         })
     }
 
@@ -955,7 +956,8 @@ impl<'a> Reader<'a> {
                 bodies[b].drive = Drive::Coordinate(coordinates.len());
                 coordinates.push(Coordinate {
                     name: self.raw_joints[j].name.clone(),
-                    body: b,
+                    body: Some(b),
+                    limits: bodies[b].limits,
                 });
             }
         }
@@ -1433,7 +1435,7 @@ fn check_singular(
     }
     for (coord, &ok) in coordinates.iter().zip(&ok) {
         if !ok {
-            let b = coord.body;
+            let b = coord.body.unwrap_or(0);
             let reason = match bodies.get(b).map(|x| x.kind) {
                 Some(JointKind::Prismatic) => {
                     "the bodies it moves have no mass and it has no armature"

@@ -1,0 +1,717 @@
+//! Derivation for systems given by their Lagrangian ([`LagrangianSystem`]).
+//!
+//! - `T` is the written kinetic energy plus, for every body, `½ m ‖ṗ‖² + ½ ωᵀ I ω`, where
+//!   `ṗ = Σ_j ∂p/∂q_j q̇_j` and the body-frame angular velocity of
+//!   `R = R_{a1}(θ1) ⋯ R_{ak}(θk)` is `ω = Σ_i (R_{i+1} ⋯ R_k)ᵀ e_{a_i} θ̇_i`.
+//! - `V` is the written potential plus `−m g·p` per body.
+//! - `M_ij = ∂²T/∂q̇_i∂q̇_j` (or the explicit matrix), `C` from the Christoffel symbols of
+//!   `M`, `C q̇ = C·q̇`, `G_i = ∂V/∂q_i` (or the explicit vector plus the bodies' part),
+//!   `τ = M q̈ + C q̇ + G`.
+//! - With an explicit `G`, the generated potential energy is the line integral
+//!   `V(q) = ∫₀¹ G(s q)·q ds` (path-independent because `G` is checked to be a gradient),
+//!   evaluated by 12-point Gauss–Legendre quadrature: exact to rounding for polynomial
+//!   `G` of degree ≤ 22, and for trigonometric `G` the error bound
+//!   `|q|^25 ‖G⁽²⁴⁾‖ (12!)⁴ / (25 (24!)³)` is below 1e-16 relative for `|q| ≤ 2π`.
+//!
+//! Checks, each an error naming the element ([`ModelError::Description`] with its key):
+//! expressions that do not parse or use unknown names; `V`, `G`, `M`, body placements
+//! and masses that depend on velocities (and masses that depend on `q`); a `T` that is not
+//! a quadratic form in `q̇` (a `q̇³` term makes `M` depend on `q̇`; constant or linear terms
+//! make `T ≠ ½ q̇ᵀMq̇` at the sample states); an explicit `M` that is not symmetric, any `M`
+//! that is not positive definite (or not finite) at the sample states; an explicit `G`
+//! whose Jacobian is not symmetric (`∂G_i/∂q_j ≠ ∂G_j/∂q_i`: not the gradient of any
+//! potential — the paper's printed two-link `G` is such a case).
+//!
+//! Tolerances of the numeric checks are relative to the magnitude of the compared
+//! quantities, 1e-9: far above the rounding of a few hundred operations (~1e-13) and far
+//! below any modelling error.
+
+use super::symbolic::SymbolicDynamics;
+use super::{christoffel, Mat};
+use crate::expr::Scope;
+use crate::model::error::{Line, ModelError};
+use crate::model::lagrangian::{Axis, ExprPlacement, Kinetic, LagrangianSystem, Potential, Source};
+use crate::model::Model;
+use crate::scalar::Scalar;
+use crate::sym::{Env, Graph, Id, Leaf, Node, Sym, SymContext};
+
+/// Relative tolerance of the numeric checks (see the module docs).
+const CHECK_TOL: f64 = 1e-9;
+
+fn err(sys: &LagrangianSystem, key: &str, message: String) -> ModelError {
+    ModelError::Description {
+        file: sys.file.clone(),
+        line: Line(None),
+        key: Some(key.to_string()),
+        message,
+    }
+}
+
+/// Which kinds of leaves an expression reaches.
+#[derive(Default, Clone, Copy)]
+struct Uses {
+    q: bool,
+    qd: bool,
+    qdd: bool,
+}
+
+fn uses(g: &Graph, root: Id) -> Uses {
+    let mut u = Uses::default();
+    for id in g.live(&[root]) {
+        if let Node::Leaf(l) = g.node(id) {
+            match l {
+                Leaf::Q(_) | Leaf::SinQ(_) | Leaf::CosQ(_) => u.q = true,
+                Leaf::Qd(_) => u.qd = true,
+                Leaf::Qdd(_) => u.qdd = true,
+                Leaf::Param(_) => {}
+            }
+        }
+    }
+    u
+}
+
+/// Builds the expressions of one system into one graph.
+struct Builder<'a> {
+    sys: &'a LagrangianSystem,
+    ctx: SymContext,
+    scope: Scope<'a>,
+}
+
+impl<'a> Builder<'a> {
+    fn build(&self, src: &Source) -> Result<Sym, ModelError> {
+        self.scope
+            .build(&src.expr)
+            .map(|b| b.value)
+            .map_err(|e| err(self.sys, &src.key, format!("\n{}", e.render(&src.text))))
+    }
+
+    fn build_no_frames(&self, src: &Source) -> Result<Sym, ModelError> {
+        self.scope
+            .build_without_frames(&src.expr)
+            .map(|b| b.value)
+            .map_err(|e| err(self.sys, &src.key, format!("\n{}", e.render(&src.text))))
+    }
+
+    /// Error unless `s` avoids velocities (and accelerations; and `q` if `no_q`).
+    fn require(&self, s: &Sym, src_key: &str, what: &str, no_q: bool) -> Result<(), ModelError> {
+        let id = self.ctx.id(s);
+        let u = uses(&self.ctx.graph(), id);
+        if u.qd || u.qdd {
+            return Err(err(
+                self.sys,
+                src_key,
+                format!("{what} must not depend on velocities or accelerations"),
+            ));
+        }
+        if no_q && u.q {
+            return Err(err(
+                self.sys,
+                src_key,
+                format!("{what} must not depend on the coordinates"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Rotation (row-major) and origin of a placement.
+    fn placement(&self, p: &ExprPlacement) -> Result<([Sym; 9], [Sym; 3], Vec<Sym>), ModelError> {
+        let mut pos: [Sym; 3] = std::array::from_fn(|_| Sym::Const(0.0));
+        for (k, src) in p.position.iter().enumerate() {
+            let v = self.build_no_frames(src)?;
+            self.require(&v, &src.key, "a position", false)?;
+            pos[k] = v;
+        }
+        let mut r = identity();
+        let mut angles = Vec::new();
+        for (axis, src) in &p.rotation {
+            let a = self.build_no_frames(src)?;
+            self.require(&a, &src.key, "a rotation angle", false)?;
+            r = matmul(&r, &elementary(*axis, &a));
+            angles.push(a);
+        }
+        Ok((r, pos, angles))
+    }
+}
+
+fn identity() -> [Sym; 9] {
+    std::array::from_fn(|k| Sym::Const(if k % 4 == 0 { 1.0 } else { 0.0 }))
+}
+
+fn matmul(a: &[Sym; 9], b: &[Sym; 9]) -> [Sym; 9] {
+    std::array::from_fn(|k| {
+        let (i, j) = (k / 3, k % 3);
+        let mut s = Sym::Const(0.0);
+        for l in 0..3 {
+            s = s + a[i * 3 + l].clone() * b[l * 3 + j].clone();
+        }
+        s
+    })
+}
+
+fn transpose_times(r: &[Sym; 9], v: &[Sym; 3]) -> [Sym; 3] {
+    std::array::from_fn(|i| {
+        let mut s = Sym::Const(0.0);
+        for l in 0..3 {
+            s = s + r[l * 3 + i].clone() * v[l].clone();
+        }
+        s
+    })
+}
+
+/// The rotation by `a` about `axis`, row-major.
+#[rustfmt::skip]
+fn elementary(axis: Axis, a: &Sym) -> [Sym; 9] {
+    let (s, c) = (a.sin(), a.cos());
+    let (o, z) = (Sym::Const(1.0), Sym::Const(0.0));
+    match axis {
+        Axis::X => [
+            o.clone(), z.clone(), z.clone(),
+            z.clone(), c.clone(), -s.clone(),
+            z, s, c,
+        ],
+        Axis::Y => [
+            c.clone(), z.clone(), s.clone(),
+            z.clone(), o, z.clone(),
+            -s, z, c,
+        ],
+        Axis::Z => [
+            c.clone(), -s.clone(), z.clone(),
+            s, c, z.clone(),
+            z.clone(), z, o,
+        ],
+    }
+}
+
+/// `Σ_j ∂e/∂q_j q̇_j`.
+fn time_derivative(ctx: &SymContext, e: &Sym, n: usize) -> Sym {
+    let mut s = Sym::Const(0.0);
+    for j in 0..n {
+        s = s + e.diff(Leaf::Q(j as u32)) * ctx.qd(j);
+    }
+    s
+}
+
+/// 12-point Gauss–Legendre nodes and weights on [0, 1].
+fn gauss_legendre_01() -> Vec<(f64, f64)> {
+    // nodes x_i and weights w_i on [-1, 1] (positive half; symmetric)
+    const X: [f64; 6] = [
+        0.125_233_408_511_468_9,
+        0.367_831_498_998_180_2,
+        0.587_317_954_286_617_4,
+        0.769_902_674_194_304_7,
+        0.904_117_256_370_474_9,
+        0.981_560_634_246_719_3,
+    ];
+    const W: [f64; 6] = [
+        0.249_147_045_813_402_8,
+        0.233_492_536_538_354_8,
+        0.203_167_426_723_065_9,
+        0.160_078_328_543_346_2,
+        0.106_939_325_995_318_4,
+        0.047_175_336_386_511_8,
+    ];
+    let mut out = Vec::new();
+    for k in 0..6 {
+        for sgn in [-1.0, 1.0] {
+            out.push((0.5 * (1.0 + sgn * X[k]), 0.5 * W[k]));
+        }
+    }
+    out
+}
+
+/// Derive every output of a Lagrangian model and check it (see the module docs).
+pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> {
+    let sys = model
+        .lagrangian
+        .as_deref()
+        .expect("derive_lagrangian: the model has no Lagrangian");
+    let n = model.dof();
+    let ctx = SymContext::new();
+    let b = Builder {
+        sys,
+        ctx: ctx.clone(),
+        scope: Scope::with_context(model, ctx.clone()),
+    };
+    let qd: Vec<Sym> = (0..n).map(|i| ctx.qd(i)).collect();
+    let qdd: Vec<Sym> = (0..n).map(|i| ctx.qdd(i)).collect();
+
+    // frames and bodies
+    let mut frames = Vec::new();
+    let mut t_bodies = Sym::Const(0.0);
+    let mut v_bodies = Sym::Const(0.0);
+    for f in 0..model.frames.len() {
+        let p = sys.placement(f).expect("one placement per frame");
+        let (r, pos, angles) = b.placement(p)?;
+        if let Some(body) = sys.bodies.get(f) {
+            let m = b.build(&body.mass)?;
+            b.require(&m, &body.mass.key, "a mass", true)?;
+            // translational part
+            let mut tt = Sym::Const(0.0);
+            for x in &pos {
+                let v = time_derivative(&ctx, x, n);
+                tt = tt + v.clone() * v;
+            }
+            t_bodies = t_bodies + Sym::Const(0.5) * m.clone() * tt;
+            // gravity potential −m g·p
+            let mut gp = Sym::Const(0.0);
+            for (k, x) in pos.iter().enumerate() {
+                gp = gp + Sym::Const(model.gravity[k]) * x.clone();
+            }
+            v_bodies = v_bodies - m * gp;
+            // rotational part
+            if let Some(inertia) = &body.inertia {
+                let mut iv = Vec::new();
+                for src in inertia {
+                    let v = b.build(src)?;
+                    b.require(&v, &src.key, "an inertia", true)?;
+                    iv.push(v);
+                }
+                let ii = |i: usize, j: usize| -> Sym {
+                    let k = match (i.min(j), i.max(j)) {
+                        (0, 0) => 0,
+                        (0, 1) => 1,
+                        (0, 2) => 2,
+                        (1, 1) => 3,
+                        (1, 2) => 4,
+                        _ => 5,
+                    };
+                    iv[k].clone()
+                };
+                // ω = Σ_i (R_{i+1} ⋯ R_k)ᵀ e_{a_i} θ̇_i, accumulated from the last rotation
+                let mut omega: [Sym; 3] = std::array::from_fn(|_| Sym::Const(0.0));
+                let mut tail = identity();
+                for (idx, (axis, _)) in p.rotation.iter().enumerate().rev() {
+                    let mut e: [Sym; 3] = std::array::from_fn(|_| Sym::Const(0.0));
+                    e[axis.index()] = time_derivative(&ctx, &angles[idx], n);
+                    let w = transpose_times(&tail, &e);
+                    for k in 0..3 {
+                        omega[k] = omega[k].clone() + w[k].clone();
+                    }
+                    tail = matmul(&elementary(*axis, &angles[idx]), &tail);
+                }
+                let mut tr = Sym::Const(0.0);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        tr = tr + omega[i].clone() * ii(i, j) * omega[j].clone();
+                    }
+                }
+                t_bodies = t_bodies + Sym::Const(0.5) * tr;
+            }
+        }
+        frames.push((r, pos));
+    }
+
+    // kinetic energy and mass matrix
+    let (m, ke) = match &sys.kinetic {
+        Kinetic::Energy(t) => {
+            let mut t_sym = t_bodies;
+            if let Some(src) = t {
+                let v = b.build(src)?;
+                let u = {
+                    let id = ctx.id(&v);
+                    uses(&ctx.graph(), id)
+                };
+                if u.qdd {
+                    return Err(err(
+                        sys,
+                        &src.key,
+                        "the kinetic energy must not depend on accelerations".into(),
+                    ));
+                }
+                t_sym = t_sym + v;
+            }
+            let key = t.as_ref().map(|s| s.key.as_str()).unwrap_or("lagrangian.T");
+            let mut m = Mat::zeros(n);
+            for i in 0..n {
+                let di = t_sym.diff(Leaf::Qd(i as u32));
+                for j in i..n {
+                    let e = di.diff(Leaf::Qd(j as u32));
+                    let u = {
+                        let id = ctx.id(&e);
+                        uses(&ctx.graph(), id)
+                    };
+                    if u.qd {
+                        return Err(err(
+                            sys,
+                            key,
+                            format!(
+                                "the kinetic energy is not quadratic in the velocities: \
+                                 ∂²T/∂q̇{}∂q̇{} depends on the velocities (a term of degree \
+                                 3 or more in q̇, e.g. q̇³)",
+                                i + 1,
+                                j + 1
+                            ),
+                        ));
+                    }
+                    m.set(i, j, e.clone());
+                    m.set(j, i, e);
+                }
+            }
+            (m, t_sym)
+        }
+        Kinetic::MassMatrix(entries) => {
+            // (bodies next to an explicit M are rejected when the description is read)
+            let mut built = Vec::with_capacity(n * n);
+            for src in entries {
+                let v = b.build(src)?;
+                b.require(&v, &src.key, "the mass matrix", false)?;
+                built.push(v);
+            }
+            check_symmetric(sys, &ctx, model, &built, entries)?;
+            let mut m = Mat::zeros(n);
+            for i in 0..n {
+                for j in i..n {
+                    m.set(i, j, built[i * n + j].clone());
+                    m.set(j, i, built[i * n + j].clone());
+                }
+            }
+            let mut ke = Sym::Const(0.0);
+            for i in 0..n {
+                for j in 0..n {
+                    ke = ke + qd[i].clone() * m.get(i, j).clone() * qd[j].clone();
+                }
+            }
+            (m, Sym::Const(0.5) * ke)
+        }
+    };
+
+    // potential and gravity
+    let (g, pe) = match &sys.potential {
+        Potential::Energy(v) => {
+            let mut v_sym = v_bodies;
+            if let Some(src) = v {
+                let x = b.build(src)?;
+                b.require(&x, &src.key, "the potential energy", false)?;
+                v_sym = v_sym + x;
+            }
+            let g: Vec<Sym> = (0..n).map(|i| v_sym.diff(Leaf::Q(i as u32))).collect();
+            (g, v_sym)
+        }
+        Potential::Gravity(entries) => {
+            let mut g = Vec::with_capacity(n);
+            for (i, src) in entries.iter().enumerate() {
+                let x = b.build(src)?;
+                b.require(&x, &src.key, "the gravity vector", false)?;
+                g.push(x + v_bodies.diff(Leaf::Q(i as u32)));
+            }
+            check_gradient(sys, &ctx, model, &g, entries)?;
+            // V = V_bodies + ∫₀¹ G_written(s q)·q ds
+            let mut pe = v_bodies.clone();
+            for (s, w) in gauss_legendre_01() {
+                let qs: Vec<Sym> = (0..n).map(|i| Sym::Const(s) * ctx.q(i)).collect();
+                let scaled = Scope::with_coordinates(model, ctx.clone(), qs);
+                for (i, src) in entries.iter().enumerate() {
+                    let gi = scaled
+                        .build(&src.expr)
+                        .map_err(|e| err(sys, &src.key, format!("\n{}", e.render(&src.text))))?
+                        .value;
+                    pe = pe + Sym::Const(w) * gi * ctx.q(i);
+                }
+            }
+            (g, pe)
+        }
+    };
+
+    check_positive_definite(sys, &ctx, model, &m)?;
+    if let Kinetic::Energy(t) = &sys.kinetic {
+        check_quadratic(sys, &ctx, model, &m, &ke, t.as_ref())?;
+    }
+
+    // Coriolis and the rest
+    let dm: Vec<Mat<Sym>> = (0..n)
+        .map(|k| {
+            let mut d = Mat::zeros(n);
+            for i in 0..n {
+                for j in i..n {
+                    let e = m.get(i, j).diff(Leaf::Q(k as u32));
+                    d.set(i, j, e.clone());
+                    d.set(j, i, e);
+                }
+            }
+            d
+        })
+        .collect();
+    let c = christoffel(&dm, &qd);
+    let cqd: Vec<Sym> = (0..n)
+        .map(|i| {
+            let mut s = Sym::Const(0.0);
+            for j in 0..n {
+                s = s + c.get(i, j).clone() * qd[j].clone();
+            }
+            s
+        })
+        .collect();
+    let nle: Vec<Sym> = (0..n).map(|i| cqd[i].clone() + g[i].clone()).collect();
+    let tau: Vec<Sym> = (0..n)
+        .map(|i| {
+            let mut s = nle[i].clone();
+            for j in 0..n {
+                s = s + m.get(i, j).clone() * qdd[j].clone();
+            }
+            s
+        })
+        .collect();
+
+    let ids = |v: &[Sym]| ctx.ids(v);
+    let mass_matrix = ids(m.entries());
+    let coriolis_matrix = ids(c.entries());
+    let coriolis_times_qd = ids(&cqd);
+    let gravity = ids(&g);
+    let inverse_dynamics = ids(&tau);
+    let nonlinear_effects = ids(&nle);
+    let kinetic_energy = ctx.id(&ke);
+    let potential_energy = ctx.id(&pe);
+    let frames = frames
+        .iter()
+        .map(|(r, p)| {
+            let rot = ids(r);
+            let pos = ids(p);
+            (
+                std::array::from_fn(|i| rot[i]),
+                std::array::from_fn(|i| pos[i]),
+            )
+        })
+        .collect();
+    drop((qd, qdd, m, dm, c, cqd, g, tau, nle, ke, pe));
+    drop(b);
+    Ok(SymbolicDynamics {
+        graph: ctx.into_graph(),
+        dof: n,
+        mass_matrix,
+        coriolis_matrix,
+        coriolis_times_qd,
+        gravity,
+        inverse_dynamics,
+        nonlinear_effects,
+        kinetic_energy,
+        potential_energy,
+        frames,
+    })
+}
+
+/// Deterministic velocities for the checks: a fixed irrational-looking pattern.
+fn sample_velocity(n: usize, k: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| ((i as f64 + 1.0) * 0.618_033_988_749 + k as f64 * 0.414_213_562).sin() * 1.3)
+        .collect()
+}
+
+fn fmt_state(q: &[f64]) -> String {
+    let parts: Vec<String> = q
+        .iter()
+        .map(|x| {
+            let t = format!("{x:.6}");
+            let t = t.trim_end_matches('0').trim_end_matches('.');
+            if t == "-0" {
+                "0".to_string()
+            } else {
+                t.to_string()
+            }
+        })
+        .collect();
+    format!("[{}]", parts.join(", "))
+}
+
+fn check_symmetric(
+    sys: &LagrangianSystem,
+    ctx: &SymContext,
+    model: &Model,
+    m: &[Sym],
+    entries: &[Source],
+) -> Result<(), ModelError> {
+    let n = model.dof();
+    let params = model.default_parameters();
+    for q in &sys.samples {
+        let v = ctx.eval(m, &Env::new(q, &[], &[], &params));
+        let scale = v
+            .iter()
+            .fold(0.0f64, |a, x| a.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (v[i * n + j], v[j * n + i]);
+                if (a - b).abs() > CHECK_TOL * scale || !(a - b).is_finite() {
+                    return Err(err(
+                        sys,
+                        &entries[i * n + j].key,
+                        format!(
+                            "the mass matrix is not symmetric: M[{i1}][{j1}] = {a} but \
+                             M[{j1}][{i1}] = {b} at q = {}",
+                            fmt_state(q),
+                            i1 = i + 1,
+                            j1 = j + 1
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_positive_definite(
+    sys: &LagrangianSystem,
+    ctx: &SymContext,
+    model: &Model,
+    m: &Mat<Sym>,
+) -> Result<(), ModelError> {
+    let n = model.dof();
+    let params = model.default_parameters();
+    let key = match &sys.kinetic {
+        Kinetic::MassMatrix(_) => "lagrangian.M",
+        Kinetic::Energy(Some(t)) => t.key.as_str(),
+        Kinetic::Energy(None) => "body",
+    };
+    for q in &sys.samples {
+        let v = ctx.eval(m.entries(), &Env::new(q, &[], &[], &params));
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(err(
+                sys,
+                key,
+                format!(
+                    "the mass matrix is not finite ({x}) at q = {}",
+                    fmt_state(q)
+                ),
+            ));
+        }
+        // Cholesky
+        let mut l = vec![0.0; n * n];
+        for j in 0..n {
+            let mut d = v[j * n + j];
+            for k in 0..j {
+                d -= l[j * n + k] * l[j * n + k];
+            }
+            let scale = v[j * n + j].abs().max(f64::MIN_POSITIVE);
+            if !(d > CHECK_TOL * scale) {
+                return Err(err(
+                    sys,
+                    key,
+                    format!(
+                        "the mass matrix is not positive definite at q = {} (with the \
+                         parameters' default values): its leading {}×{} block is singular or \
+                         indefinite{}",
+                        fmt_state(q),
+                        j + 1,
+                        j + 1,
+                        if v[j * n + j] == 0.0 {
+                            format!(" (M[{0}][{0}] = 0: coordinate {0} has no inertia)", j + 1)
+                        } else {
+                            String::new()
+                        }
+                    ),
+                ));
+            }
+            let d = d.sqrt();
+            l[j * n + j] = d;
+            for i in j + 1..n {
+                let mut e = v[i * n + j];
+                for k in 0..j {
+                    e -= l[i * n + k] * l[j * n + k];
+                }
+                l[i * n + j] = e / d;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_quadratic(
+    sys: &LagrangianSystem,
+    ctx: &SymContext,
+    model: &Model,
+    m: &Mat<Sym>,
+    t: &Sym,
+    src: Option<&Source>,
+) -> Result<(), ModelError> {
+    let n = model.dof();
+    let params = model.default_parameters();
+    let key = src.map(|s| s.key.as_str()).unwrap_or("body");
+    let mut roots: Vec<Sym> = m.entries().to_vec();
+    roots.push(t.clone());
+    for (k, q) in sys.samples.iter().enumerate() {
+        let qd = sample_velocity(n, k);
+        let v = ctx.eval(&roots, &Env::new(q, &qd, &[], &params));
+        let mut quad = 0.0;
+        let mut scale = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let term = qd[i] * v[i * n + j] * qd[j];
+                quad += term;
+                scale = scale.max(term.abs());
+            }
+        }
+        quad *= 0.5;
+        let tv = v[n * n];
+        let scale = scale.max(tv.abs()).max(f64::MIN_POSITIVE);
+        if !((tv - quad).abs() <= CHECK_TOL * scale) {
+            return Err(err(
+                sys,
+                key,
+                format!(
+                    "the kinetic energy is not quadratic in the velocities: T = {tv} but \
+                     ½ q̇ᵀ M q̇ = {quad} at q = {}, q̇ = {} (terms of degree 0 or 1 in q̇, or a \
+                     velocity outside the kinetic energy)",
+                    fmt_state(q),
+                    fmt_state(&qd)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_gradient(
+    sys: &LagrangianSystem,
+    ctx: &SymContext,
+    model: &Model,
+    g: &[Sym],
+    entries: &[Source],
+) -> Result<(), ModelError> {
+    let n = model.dof();
+    let params = model.default_parameters();
+    let mut jac = Vec::with_capacity(n * n);
+    for gi in g {
+        for j in 0..n {
+            jac.push(gi.diff(Leaf::Q(j as u32)));
+        }
+    }
+    let names: Vec<&str> = model.coordinates.iter().map(|c| c.name.as_str()).collect();
+    let mut broken: Vec<String> = Vec::new();
+    let mut first_key = None;
+    for q in &sys.samples {
+        let v = ctx.eval(&jac, &Env::new(q, &[], &[], &params));
+        let scale = v
+            .iter()
+            .fold(0.0f64, |a, x| a.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (v[i * n + j], v[j * n + i]);
+                if (a - b).abs() > CHECK_TOL * scale || !(a - b).is_finite() {
+                    let head = format!(
+                        "∂G{i1}/∂q{j1} ≠ ∂G{j1}/∂q{i1} (q{i1} = {}, q{j1} = {})",
+                        names[i],
+                        names[j],
+                        i1 = i + 1,
+                        j1 = j + 1
+                    );
+                    if !broken.iter().any(|x| x.starts_with(&head)) {
+                        broken.push(format!("{head}: {a:.6} vs {b:.6} at q = {}", fmt_state(q)));
+                    }
+                    first_key.get_or_insert(entries[i].key.clone());
+                }
+            }
+        }
+    }
+    if broken.is_empty() {
+        return Ok(());
+    }
+    Err(err(
+        sys,
+        first_key.as_deref().unwrap_or("lagrangian.G"),
+        format!(
+            "G is not the gradient of a potential (its Jacobian must be symmetric): {}",
+            broken.join("; ")
+        ),
+    ))
+}
