@@ -246,6 +246,7 @@ pub fn generate_one(
         source_hash: fnv1a(&bytes),
         type_name: Some(type_name.clone()),
         runtime_path: runtime_path.to_string(),
+        ..EmitOptions::default()
     };
     let mut code = emit_dynamics(&model, &sd, &opts);
     let op_counts = op_counts(&sd);

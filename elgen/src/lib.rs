@@ -8,7 +8,12 @@
 //! - [`model`]: the multibody tree (from URDF via urdf-rs).
 //! - [`derive`]: rigid-body algorithms (forward kinematics, RNEA, CRBA, Christoffel C,
 //!   energies) written once over [`scalar::Scalar`], so they yield numbers (`f64`),
-//!   exact derivatives ([`scalar::Dual`]) or expression graphs ([`sym::Sym`]).
+//!   exact derivatives ([`scalar::Dual`]) or expression graphs ([`sym::Sym`]); for
+//!   systems given by their Lagrangian, [`derive::lagrangian`].
+//! - [`description`]: the TOML description (URDF sidecars, or whole systems by their
+//!   Lagrangian); [`expr`]: the expression language; [`barrier`]: safety barriers.
+//! - [`emit`]: Rust code; [`config`]: the one generation path behind the CLI, `build.rs`
+//!   and [`macro_support`] (the library side of `#[derive(EulerLagrange)]`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -18,6 +23,7 @@ pub mod derive;
 pub mod description;
 pub mod emit;
 pub mod expr;
+pub mod macro_support;
 pub mod model;
 pub mod scalar;
 pub mod sym;

@@ -267,6 +267,19 @@ pub enum BarrierError {
     Duplicate(String),
 }
 
+impl BarrierError {
+    /// The name of the barrier at fault.
+    pub fn name(&self) -> &str {
+        match self {
+            BarrierError::Expr { name, .. }
+            | BarrierError::Gains { name, .. }
+            | BarrierError::Acceleration { name, .. }
+            | BarrierError::Constant { name, .. } => name,
+            BarrierError::BadName(n) | BarrierError::Duplicate(n) => n,
+        }
+    }
+}
+
 fn valid_name(name: &str) -> bool {
     let mut c = name.chars();
     c.next().is_some_and(|f| f.is_ascii_alphabetic())

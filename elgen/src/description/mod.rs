@@ -512,7 +512,7 @@ impl Description {
         self.load_model_from(&urdf_path, overrides, false)
     }
 
-    fn load_model_from(
+    pub(crate) fn load_model_from(
         &self,
         urdf_path: &Path,
         overrides: &ModelOptions,

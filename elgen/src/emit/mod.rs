@@ -31,6 +31,11 @@ pub struct EmitOptions {
     pub type_name: Option<String>,
     /// Path of the runtime crate in the generated code.
     pub runtime_path: String,
+    /// Define the struct (true), or implement the traits for a struct the user wrote
+    /// (false: the derive macro), whose `f64` fields are the parameters.
+    pub define_struct: bool,
+    /// Emit `impl Default` with the description's parameter values.
+    pub define_default: bool,
 }
 
 impl Default for EmitOptions {
@@ -40,6 +45,8 @@ impl Default for EmitOptions {
             source_hash: 0,
             type_name: None,
             runtime_path: String::from("::elgen_runtime"),
+            define_struct: true,
+            define_default: true,
         }
     }
 }
@@ -307,19 +314,35 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         })
     });
 
-    quote! {
-        #[doc = #doc]
-        #[derive(Debug, Clone, Copy, PartialEq)]
-        pub struct #ty {
-            #(#fields)*
-        }
-
-        #[allow(clippy::derivable_impls)]
-        impl ::core::default::Default for #ty {
-            fn default() -> Self {
-                #ty { #(#defaults)* }
+    let definition = if opts.define_struct {
+        quote! {
+            #[doc = #doc]
+            #[derive(Debug, Clone, Copy, PartialEq)]
+            pub struct #ty {
+                #(#fields)*
             }
         }
+    } else {
+        let _ = (fields.count(), doc);
+        TokenStream::new()
+    };
+    let default_impl = if opts.define_default {
+        quote! {
+            #[allow(clippy::derivable_impls)]
+            impl ::core::default::Default for #ty {
+                fn default() -> Self {
+                    #ty { #(#defaults)* }
+                }
+            }
+        }
+    } else {
+        let _ = defaults.count();
+        TokenStream::new()
+    };
+    quote! {
+        #definition
+
+        #default_impl
 
         impl #ty {
             /// Multiply every runtime parameter by `k` (e.g. a nominal model with

@@ -523,7 +523,7 @@ pub fn check_inertia(i: [f64; 6]) -> Result<(), String> {
 }
 
 /// Turns `s` into a valid Rust identifier (`[A-Za-z0-9_]`, no leading digit).
-fn sanitize(s: &str) -> String {
+pub(crate) fn sanitize(s: &str) -> String {
     let mut out: String = s
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
