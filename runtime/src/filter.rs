@@ -21,8 +21,16 @@
 //!   (two: enumeration of the active sets, the exact QP solution; clarabel only when the
 //!   two constraints are parallel or jointly infeasible),
 //!   `u = τ + max(0, −(a·τ + b)) a / ‖a‖²`.
-//! - Otherwise: clarabel. Its solver is set up once (on the first tick that needs it) and
-//!   updated in place (`update_q`, `update_A`, `update_b`) on every later tick.
+//! - Otherwise ([`Backend::Auto`]): the exact dense dual active-set solver of
+//!   [`crate::qp`] (Goldfarb–Idnani with `H = I`; barrier rows and torque-limit rows),
+//!   about a microsecond for the Panda's 2 + 14 rows.
+//! - clarabel: with [`Backend::Clarabel`], and under `Auto` when the active-set solver
+//!   finds the hard problem infeasible (clarabel then solves the relaxed problem below).
+//!   Its solver is set up once (on the first tick that needs it) and updated in place
+//!   (`update_q`, `update_A`, `update_b`) on every later tick. Iterative refinement of its
+//!   KKT solves is off (a quarter of its time on these problems; the termination tests,
+//!   1e-8 on the true residuals, are unchanged); a solve that neither converges nor
+//!   certifies infeasibility is repeated with refinement on.
 //!
 //! # Infeasibility fallback (documented behaviour)
 //! When the hard problem is infeasible (torque limits too tight for the barrier
@@ -140,15 +148,28 @@ impl<const N: usize> TorqueLimits<N> {
     }
 }
 
-/// Which solver handles a single constraint without limits.
+/// Which solver handles a tick whose nominal torque violates a condition or a limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Backend {
-    /// Closed form where possible, clarabel otherwise.
+    /// Closed form for one or two barriers without limits, the exact dense active-set
+    /// solver ([`crate::qp`]) otherwise (up to [`ACTIVE_SET_MAX_ROWS`] barriers); clarabel
+    /// only when those report the problem infeasible (then also for the relaxed problem)
+    /// or fail.
     #[default]
     Auto,
     /// Always clarabel (for comparisons and benchmarks).
     Clarabel,
 }
+
+/// Largest number of barrier conditions the dense active-set solver takes (torque limits
+/// come on top); more go to clarabel.
+pub const ACTIVE_SET_MAX_ROWS: usize = 32;
+
+/// Tightening of each condition handed to the active-set solver, relative to the size of
+/// its terms: `a·u + b ≥ ACTIVE_SET_SHIFT (1 + |b| + ‖a‖ ‖τ‖)`, so that the exact solution,
+/// which lies on the active conditions, satisfies `a·u + b ≥ 0` after rounding (and after
+/// clamping to the limits). Far below clarabel's own accuracy (1e-8).
+const ACTIVE_SET_SHIFT: f64 = 1e-12;
 
 /// Settings of a [`SafetyFilter`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,6 +254,8 @@ pub enum QpStatus {
     NotRun,
     /// Closed-form projection.
     ClosedForm,
+    /// The exact dense active-set solver ([`crate::qp::project`]).
+    ActiveSet,
     /// clarabel solved the problem (to full or reduced accuracy).
     Solved,
     /// clarabel reported the hard problem infeasible (the relaxed one was solved).
@@ -550,6 +573,19 @@ impl<const N: usize> SafetyFilter<N> {
                 };
             }
         }
+        if self.settings.backend == Backend::Auto && self.barriers.len() <= ACTIVE_SET_MAX_ROWS {
+            if let Some(u) = self.active_set(tau_nominal) {
+                let max_slack = self.finish(&u);
+                let active = self.report.iter().filter(|r| r.active).count();
+                return FilterOutput {
+                    tau: u,
+                    status: FilterStatus::Projected,
+                    qp: QpStatus::ActiveSet,
+                    active,
+                    max_slack,
+                };
+            }
+        }
         self.solve_qp(tau_nominal).unwrap_or_else(|| fallback(self))
     }
 
@@ -588,6 +624,32 @@ impl<const N: usize> SafetyFilter<N> {
         if l1 >= 0.0 && l2 >= 0.0 {
             let u = tau + a1 * l1 + a2 * l2;
             if ok(&u) {
+                return Some(u);
+            }
+        }
+        None
+    }
+
+    /// The exact QP solution by the dense active-set solver, clamped to the limits, when
+    /// it satisfies every condition in floating point; conditions are tightened by a
+    /// rounding margin ([`ACTIVE_SET_SHIFT`], raised ×1000 once if the first solution
+    /// still misses one by rounding). `None` when the problem is infeasible (or the solver
+    /// gave up): the caller then solves with clarabel, which also does the relaxed problem.
+    fn active_set(&self, tau: &Vector<N>) -> Option<Vector<N>> {
+        let limits = self.settings.torque_limits;
+        let lim = limits.as_ref().map(|l| (&l.lower, &l.upper));
+        let tn = tau.norm();
+        for factor in [1.0, 1e3] {
+            let rows = &self.rows;
+            let shift = |i: usize| {
+                factor * ACTIVE_SET_SHIFT * (1.0 + rows[i].1.abs() + rows[i].0.norm() * tn)
+            };
+            let (u, _) = crate::qp::project(tau, rows, shift, lim).ok()?;
+            let u = limits.map_or(u, |l| l.clamp(&u));
+            if !u.iter().all(|x| x.is_finite()) {
+                return None;
+            }
+            if rows.iter().all(|(a, b)| a.dot(&u) + b >= 0.0) {
                 return Some(u);
             }
         }
@@ -633,8 +695,7 @@ impl<const N: usize> SafetyFilter<N> {
         qp.hard.update_q(&qp.q_hard).ok()?;
         qp.hard.update_A(&qp.a_hard).ok()?;
         qp.hard.update_b(&qp.b_hard).ok()?;
-        qp.hard.solve();
-        let status = qp.hard.solution.status;
+        let status = solve_refining_on_failure(&mut qp.hard)?;
         let solved = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
         let (u, qp_status, status_out) = if solved {
             (
@@ -661,9 +722,8 @@ impl<const N: usize> SafetyFilter<N> {
             qp.soft.update_q(&qp.q_soft).ok()?;
             qp.soft.update_A(&qp.a_soft).ok()?;
             qp.soft.update_b(&qp.b_soft).ok()?;
-            qp.soft.solve();
             if !matches!(
-                qp.soft.solution.status,
+                solve_refining_on_failure(&mut qp.soft)?,
                 SolverStatus::Solved | SolverStatus::AlmostSolved
             ) {
                 return None;
@@ -699,11 +759,17 @@ impl<const N: usize> SafetyFilter<N> {
         };
         // Data updates need presolve off and structural zeros kept; equilibration is off
         // so that the scaling does not depend on the placeholder data of the set-up.
+        // Iterative refinement of the KKT solves is off for the hard problem: on the
+        // filter's problems it is a quarter of the solve time and changes neither the
+        // iteration count nor the termination tests (tol_gap/tol_feas 1e-8 on the true
+        // residuals); a hard solve that fails without it is retried with it
+        // (`solve_refining_on_failure`).
         let settings = DefaultSettings::<f64> {
             verbose: false,
             presolve_enable: false,
             input_sparse_dropzeros: false,
             equilibrate_enable: false,
+            iterative_refinement_enable: false,
             max_iter: 100,
             ..Default::default()
         };
@@ -733,13 +799,19 @@ impl<const N: usize> SafetyFilter<N> {
         let a = CscMatrix::new(2 * m + nbox, N + m, colptr, rowval, a_soft.clone());
         let b_soft = vec![1.0; 2 * m + nbox];
         let q_soft = vec![0.0; N + m];
+        // The relaxed problem (slack weight up to 1e6, only on infeasible ticks) keeps
+        // iterative refinement: robustness over speed there.
+        let soft_settings = DefaultSettings {
+            iterative_refinement_enable: true,
+            ..settings
+        };
         let soft = DefaultSolver::new(
             &p_soft,
             &q_soft,
             &a,
             &b_soft,
             &[NonnegativeConeT(2 * m + nbox)],
-            settings,
+            soft_settings,
         )
         .map_err(|e| err(e.to_string()))?;
         Ok(Qp {
@@ -753,6 +825,29 @@ impl<const N: usize> SafetyFilter<N> {
             q_soft,
         })
     }
+}
+
+/// Solves (iterative refinement off, see `setup_qp`); a solve that neither converges nor
+/// certifies infeasibility is repeated with refinement on. `None` if the settings update
+/// is refused.
+fn solve_refining_on_failure(solver: &mut DefaultSolver<f64>) -> Option<SolverStatus> {
+    solver.solve();
+    let status = solver.solution.status;
+    if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        || status.is_infeasible_like()
+    {
+        return Some(status);
+    }
+    let fast = solver.settings().clone();
+    let refined = DefaultSettings {
+        iterative_refinement_enable: true,
+        ..fast.clone()
+    };
+    solver.update_settings(refined).ok()?;
+    solver.solve();
+    let status = solver.solution.status;
+    solver.update_settings(fast).ok()?;
+    Some(status)
 }
 
 trait InfeasibleLike {

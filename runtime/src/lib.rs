@@ -26,6 +26,7 @@ pub mod nftsm;
 pub mod ntsm;
 #[cfg(feature = "plots")]
 pub mod plot;
+pub mod qp;
 #[cfg(feature = "reference-models")]
 pub mod reference;
 pub mod scenarios;

@@ -119,28 +119,36 @@ fn robust_variant_tightens_by_gradient_norm_times_rho() {
 fn torque_limits_and_several_barriers_use_one_qp_setup() {
     let (q, qd, n) = state();
     let limits = TorqueLimits::symmetric(Vector::<2>::new(1000.0, 100.0));
-    let mut f = SafetyFilter::new(FilterSettings {
-        torque_limits: Some(limits),
-        ..Default::default()
-    })
-    .unwrap()
-    .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
-    .unwrap()
-    .with_barrier(PrintedWall::paper(), EcbfGains::paper())
-    .unwrap();
+    let make = |backend| {
+        SafetyFilter::new(FilterSettings {
+            torque_limits: Some(limits),
+            backend,
+            ..Default::default()
+        })
+        .unwrap()
+        .with_barrier(scenarios::paper_joint_box(), EcbfGains::paper())
+        .unwrap()
+        .with_barrier(PrintedWall::paper(), EcbfGains::paper())
+        .unwrap()
+    };
+    let (mut f, mut auto) = (make(Backend::Clarabel), make(Backend::Auto));
     for k in 0..50 {
         let tau = Vector::<2>::new(150.0 + k as f64, -150.0);
-        let o = f.filter(&n, &q, &qd, &tau, 0.0);
-        assert!(o.tau.iter().all(|x| x.is_finite()));
-        assert!(o.tau[0].abs() <= 1000.0 + 1e-6 && o.tau[1].abs() <= 100.0 + 1e-6);
-        assert_eq!(o.status, FilterStatus::Projected, "{o:?} {:?}", f.report());
-        assert_eq!(o.max_slack, 0.0);
+        for f in [&mut f, &mut auto] {
+            let o = f.filter(&n, &q, &qd, &tau, 0.0);
+            assert!(o.tau.iter().all(|x| x.is_finite()));
+            assert!(o.tau[0].abs() <= 1000.0 + 1e-6 && o.tau[1].abs() <= 100.0 + 1e-6);
+            assert_eq!(o.status, FilterStatus::Projected, "{o:?} {:?}", f.report());
+            assert_eq!(o.max_slack, 0.0);
+        }
     }
     assert_eq!(
         f.qp_setups(),
         1,
         "the clarabel solver must be set up once and updated in place"
     );
+    // The default backend solves these with the active-set solver, no clarabel at all.
+    assert_eq!(auto.qp_setups(), 0);
 }
 
 #[test]
@@ -437,4 +445,188 @@ fn two_constraint_closed_form_matches_clarabel() {
         closed > 200 && both > 10,
         "both closed-form cases are exercised: {closed}, {both}"
     );
+}
+
+/// A 7-coordinate test model: `M(q) = diag(d) + w wᵀ` (SPD, configuration-dependent,
+/// eigenvalues spread like an arm's), some Coriolis and gravity terms.
+#[derive(Clone, Copy)]
+struct Arm7;
+
+impl Dynamics<7> for Arm7 {
+    fn coordinate_names(&self) -> &'static [&'static str] {
+        &["j1", "j2", "j3", "j4", "j5", "j6", "j7"]
+    }
+    fn mass_matrix(&self, q: &Vector<7>) -> Matrix<7> {
+        let d = Vector::<7>::from_column_slice(&[3.0, 2.5, 1.2, 0.4, 0.1, 0.03, 0.006]);
+        let w = Vector::<7>::from_fn(|i, _| 0.3 * (q[i] + i as f64).sin());
+        Matrix::from_diagonal(&d) + w * w.transpose()
+    }
+    fn coriolis_matrix(&self, q: &Vector<7>, qd: &Vector<7>) -> Matrix<7> {
+        Matrix::from_fn(|i, j| 0.05 * (q[i] - q[j]).sin() * qd[j])
+    }
+    fn gravity(&self, q: &Vector<7>) -> Vector<7> {
+        Vector::from_fn(|i, _| (3.0 - 0.4 * i as f64) * q[i].cos())
+    }
+    fn potential_energy(&self, q: &Vector<7>) -> f64 {
+        (0..7).map(|i| (3.0 - 0.4 * i as f64) * q[i].sin()).sum()
+    }
+}
+
+/// A position barrier with a configuration-dependent gradient (the filter only needs
+/// `h`, `∇h` and the curvature term, not their consistency).
+#[derive(Clone)]
+struct Plane7 {
+    w: Vector<7>,
+    h0: f64,
+    curvature: f64,
+}
+
+impl Barrier<7> for Plane7 {
+    fn name(&self) -> &str {
+        "plane"
+    }
+    fn relative_degree(&self) -> RelativeDegree {
+        RelativeDegree::Two
+    }
+    fn terms(&self, q: &Vector<7>, _qd: &Vector<7>) -> BarrierTerms<7> {
+        BarrierTerms::Position {
+            h: self.w.dot(q) + self.h0,
+            gradient: self.w.zip_map(q, |w, q| w * (1.0 + 0.3 * q.sin())),
+            curvature: self.curvature,
+        }
+    }
+}
+
+/// The dense active-set solver (the default backend with torque limits or more than two
+/// barriers) returns clarabel's solution on random 7-coordinate problems: 2, 3 or 5
+/// barriers (one pair parallel), with and without torque limits, loose to tight enough
+/// that the hard problem is often infeasible (then both return clarabel's relaxed
+/// solution).
+#[test]
+fn active_set_matches_clarabel_on_random_problems() {
+    let mut seed = 11u64;
+    let mut rnd = move |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let (mut solved, mut multi, mut box_active, mut relaxed) = (0, 0, 0, 0);
+    let (mut wider, mut fallback, mut clarabel_failed) = (0, 0, 0);
+    let cases = 24;
+    let per_case = 250;
+    for case in 0..cases {
+        let m = [2, 3, 5][case % 3];
+        let mut barriers: Vec<Plane7> = (0..m)
+            .map(|_| Plane7 {
+                w: Vector::<7>::from_fn(|_, _| rnd(-1.0, 1.0)),
+                h0: rnd(-0.2, 0.5),
+                curvature: rnd(-5.0, 5.0),
+            })
+            .collect();
+        if m == 5 {
+            // a parallel pair (same gradient direction, different offsets)
+            barriers[4].w = barriers[3].w * 2.0;
+        }
+        let limits = match (case / 3) % 4 {
+            0 => None,
+            1 => Some(80.0),
+            2 => Some(25.0),
+            _ => Some(12.0),
+        }
+        .map(|l| {
+            TorqueLimits::symmetric(Vector::<7>::from_fn(|i, _| if i < 4 { l } else { l / 4.0 }))
+        });
+        let make = |backend| {
+            let mut f = SafetyFilter::new(FilterSettings {
+                backend,
+                torque_limits: limits,
+                ..Default::default()
+            })
+            .unwrap();
+            for b in &barriers {
+                f = f.with_barrier(b.clone(), EcbfGains::paper()).unwrap();
+            }
+            f
+        };
+        let (mut auto, mut clar) = (make(Backend::Auto), make(Backend::Clarabel));
+        for _ in 0..per_case {
+            let q = Vector::<7>::from_fn(|_, _| rnd(-1.0, 1.0));
+            let qd = Vector::<7>::from_fn(|_, _| rnd(-1.0, 1.0));
+            let tau = Vector::<7>::from_fn(|_, _| rnd(-60.0, 60.0));
+            let n = NominalState::evaluate(&Arm7, &q, &qd).unwrap();
+            let a = auto.filter(&n, &q, &qd, &tau, 0.0);
+            let b = clar.filter(&n, &q, &qd, &tau, 0.0);
+            assert!(a.tau.iter().all(|x| x.is_finite()));
+            let exact = matches!(a.qp, QpStatus::ActiveSet | QpStatus::ClosedForm);
+            if exact {
+                // clarabel agrees the problem is feasible, or its hard solve failed to
+                // converge (then its relaxed solve returns the same point, slack 0)
+                let ok = b.status == FilterStatus::Projected
+                    || (b.qp == QpStatus::Failed && b.max_slack == 0.0);
+                assert!(ok, "{a:?} vs {b:?} (case {case})");
+                clarabel_failed += usize::from(b.status != FilterStatus::Projected);
+            } else {
+                // infeasible or not handled: both backends take the same clarabel path
+                assert_eq!((a.status, a.qp), (b.status, b.qp), "case {case}");
+                // Fallback only where clarabel's relaxed solve fails.
+                fallback += usize::from(a.status == FilterStatus::Fallback);
+            }
+            if let Some(l) = &limits {
+                for i in 0..7 {
+                    assert!(a.tau[i] >= l.lower[i] && a.tau[i] <= l.upper[i]);
+                }
+            }
+            match a.qp {
+                QpStatus::ActiveSet | QpStatus::ClosedForm => {
+                    solved += usize::from(a.qp == QpStatus::ActiveSet);
+                    multi += usize::from(a.active >= 2);
+                    if let Some(l) = &limits {
+                        box_active += usize::from(
+                            (0..7).any(|i| a.tau[i] == l.lower[i] || a.tau[i] == l.upper[i]),
+                        );
+                    }
+                    // the active-set solution satisfies every condition in floating point
+                    // (the closed form only up to rounding)
+                    if a.qp == QpStatus::ActiveSet {
+                        assert_eq!(a.max_slack, 0.0, "{a:?}");
+                    }
+                    // Agreement to clarabel's tolerance, or (where clarabel's 1e-8 duality-gap
+                    // tolerance on an objective of order ‖τ‖² allows a larger deviation)
+                    // the active-set torque is the better one: no larger objective, and
+                    // clarabel's point is no closer than strong convexity allows,
+                    // ‖a − b‖² ≤ 2 (f(b) − f(a)) for the projection a onto a convex set.
+                    let (fa, fb) = (
+                        0.5 * (a.tau - tau).norm_squared(),
+                        0.5 * (b.tau - tau).norm_squared(),
+                    );
+                    let dev = (a.tau - b.tau).norm();
+                    let eps = 1e-9 * (1.0 + tau.norm_squared());
+                    if dev > 1e-5 * (1.0 + tau.norm()) {
+                        wider += 1;
+                        assert!(
+                            fa <= fb + eps && dev * dev <= 2.0 * (fb - fa) + eps,
+                            "{} vs {} (case {case}): f {fa} vs {fb}",
+                            a.tau,
+                            b.tau
+                        );
+                    }
+                }
+                QpStatus::Infeasible => {
+                    relaxed += 1;
+                    assert_eq!(a.tau, b.tau);
+                }
+                _ => {}
+            }
+        }
+    }
+    eprintln!(
+        "active set on {solved} of {} ticks ({multi} with ≥ 2 active conditions, {box_active} \
+         with a torque limit active), {relaxed} infeasible (relaxed by clarabel); {wider} \
+         beyond 1e-5 relative of clarabel, all with the smaller objective; {fallback} \
+         fallbacks (clarabel's relaxed solve failed, both backends); clarabel's hard solve \
+         failed on {clarabel_failed} the active set solved",
+        cases * per_case
+    );
+    assert!(solved > 2000 && multi > 200 && box_active > 200 && relaxed > 50);
 }
