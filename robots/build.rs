@@ -20,5 +20,12 @@ fn main() -> Result<(), elgen::Error> {
         .model_as("panda.urdf", "Panda7")
         .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
         .generate()?;
+    // systems defined by their Lagrangian (descriptions without a URDF)
+    Config::new()
+        .model_as("pendulum.elgen.toml", "Pendulum")
+        .model_as("cart_pole.elgen.toml", "CartPole")
+        .model_as("two_link_lagrangian.elgen.toml", "TwoLinkLagrangian")
+        .model_as("two_link_explicit.elgen.toml", "TwoLinkExplicit")
+        .generate()?;
     Ok(())
 }

@@ -62,8 +62,8 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 use elgen::description::{
-    BarrierEntry, BodyEntry, CoordinateEntry, CoordinateTable, Description, ExprText,
-    FrameEntry, LagrangianSection,
+    BarrierEntry, BodyEntry, CoordinateEntry, CoordinateTable, Description, ExprText, FrameEntry,
+    LagrangianSection,
 };
 use elgen::macro_support::{expand, Field, StructSpec, System};
 use proc_macro2::{Span, TokenStream};
@@ -142,7 +142,10 @@ fn expr_text(e: &Expr) -> syn::Result<ExprText> {
     if let Some(x) = number(e) {
         return Ok(ExprText::Number(x));
     }
-    Err(err(e.span(), "expected an expression as a string (\"l*sin(theta)\") or a number"))
+    Err(err(
+        e.span(),
+        "expected an expression as a string (\"l*sin(theta)\") or a number",
+    ))
 }
 
 fn array(e: &Expr) -> syn::Result<Vec<&Expr>> {
@@ -166,9 +169,13 @@ fn rotation(e: &Expr) -> syn::Result<Vec<(String, ExprText)>> {
         .map(|r| {
             let pair = array(r)?;
             if pair.len() != 2 {
-                return Err(err(r.span(), "expected [axis, angle], e.g. [\"y\", \"theta\"]"));
+                return Err(err(
+                    r.span(),
+                    "expected [axis, angle], e.g. [\"y\", \"theta\"]",
+                ));
             }
-            let axis = string(pair[0]).ok_or_else(|| err(pair[0].span(), "expected \"x\", \"y\" or \"z\""))?;
+            let axis = string(pair[0])
+                .ok_or_else(|| err(pair[0].span(), "expected \"x\", \"y\" or \"z\""))?;
             Ok((axis, expr_text(pair[1])?))
         })
         .collect()
@@ -183,20 +190,32 @@ struct Parsed {
 fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
     let ident = &input.ident;
     if !input.generics.params.is_empty() {
-        return Err(err(input.generics.span(), "EulerLagrange: generic structs are not supported"));
+        return Err(err(
+            input.generics.span(),
+            "EulerLagrange: generic structs are not supported",
+        ));
     }
     let Data::Struct(data) = &input.data else {
-        return Err(err(ident.span(), "EulerLagrange: only structs (whose fields are the parameters)"));
+        return Err(err(
+            ident.span(),
+            "EulerLagrange: only structs (whose fields are the parameters)",
+        ));
     };
     let mut spans = Spans::default();
     let mut fields = Vec::new();
     for f in &data.fields {
         let Some(name) = &f.ident else {
-            return Err(err(f.span(), "EulerLagrange: the struct needs named fields (the parameters)"));
+            return Err(err(
+                f.span(),
+                "EulerLagrange: the struct needs named fields (the parameters)",
+            ));
         };
         let is_f64 = matches!(&f.ty, syn::Type::Path(p) if p.path.is_ident("f64"));
         if !is_f64 {
-            return Err(err(f.ty.span(), format!("parameter field `{name}` must be f64")));
+            return Err(err(
+                f.ty.span(),
+                format!("parameter field `{name}` must be f64"),
+            ));
         }
         let mut default = None;
         let mut doc = Vec::new();
@@ -211,7 +230,8 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                 a.parse_nested_meta(|m| {
                     if m.path.is_ident("default") {
                         let e: Expr = m.value()?.parse()?;
-                        default = Some(number(&e).ok_or_else(|| err(e.span(), "expected a number"))?);
+                        default =
+                            Some(number(&e).ok_or_else(|| err(e.span(), "expected a number"))?);
                         Ok(())
                     } else {
                         Err(m.error("unknown field attribute; expected `default = …`"))
@@ -224,7 +244,11 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
         fields.push(Field {
             name: name.to_string(),
             default,
-            doc: if doc.is_empty() { None } else { Some(doc.join(" ")) },
+            doc: if doc.is_empty() {
+                None
+            } else {
+                Some(doc.join(" "))
+            },
         });
     }
 
@@ -437,7 +461,8 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
     if any_section {
         d.lagrangian = Some(section);
     }
-    let manifest_dir = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into()));
+    let manifest_dir =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into()));
     let system = match urdf {
         Some(path) => {
             if d.is_lagrangian() {
@@ -446,7 +471,11 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                     "a URDF model takes no coordinates, T, V, M, G, body or frame (give one or the other)",
                 ));
             }
-            System::Urdf { path, barriers: d.barriers, gravity: d.gravity }
+            System::Urdf {
+                path,
+                barriers: d.barriers,
+                gravity: d.gravity,
+            }
         }
         None => {
             if !d.is_lagrangian() {
@@ -476,15 +505,14 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
 fn derive(input: &DeriveInput) -> syn::Result<TokenStream> {
     let p = parse(input)?;
     let out = expand(&p.spec).map_err(|e| {
-        let span = e
-            .key()
-            .and_then(|k| p.spans.find(&k))
-            .unwrap_or(p.fallback);
+        let span = e.key().and_then(|k| p.spans.find(&k)).unwrap_or(p.fallback);
         err(span, e.message())
     })?;
     let tokens = out.tokens;
     let tracked = out.inputs.iter().filter_map(|f| f.to_str()).map(|f| {
-        quote!(const _: &[u8] = include_bytes!(#f);)
+        quote!(
+            const _: &[u8] = include_bytes!(#f);
+        )
     });
     Ok(quote! {
         #tokens

@@ -262,7 +262,7 @@ fn relative_degree_and_spec_errors() {
     let e = one("1.5 - z(tip) - q3").unwrap_err();
     let msg = e.to_string();
     assert!(
-        msg.contains("unknown name `q3`; valid names: q1..q2, qd1..qd2 (or qdot1..qdot2), qdd1..qdd2, joint1, joint2"),
+        msg.contains("unknown name `q3`; valid names: q1..q2, qd1..qd2 (or qdot1..qdot2, NAME_dot), qdd1..qdd2 (or NAME_ddot), joint1, joint2"),
         "{msg}"
     );
     let caret = format!("1.5 - z(tip) - q3\n{}^ unknown name `q3`", " ".repeat(15));

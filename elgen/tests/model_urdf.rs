@@ -1212,7 +1212,7 @@ fn check_invariants(m: &Model) {
             assert!(pose.translation.iter().all(|x| x.is_finite()));
         }
         match b.drive {
-            Drive::Coordinate(k) => assert_eq!(m.coordinates[k].body, i),
+            Drive::Coordinate(k) => assert_eq!(m.coordinates[k].body, Some(i)),
             Drive::Mimic { coordinate, .. } => assert!(coordinate < m.dof()),
             Drive::Locked(v) => assert!(v.is_finite()),
         }
@@ -1221,7 +1221,7 @@ fn check_invariants(m: &Model) {
         }
     }
     for (k, c) in m.coordinates.iter().enumerate() {
-        assert_eq!(m.bodies[c.body].drive, Drive::Coordinate(k));
+        assert_eq!(m.bodies[c.body.unwrap()].drive, Drive::Coordinate(k));
     }
     assert!(m
         .frames

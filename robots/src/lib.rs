@@ -8,6 +8,10 @@
 //! | [`Panda`] | `panda.urdf`, finger mimic coupled | 8 |
 //! | [`Panda9`] | `panda.urdf`, finger mimic independent (as Pinocchio) | 9 |
 //! | [`Panda7`] | `panda.urdf`, fingers locked at 0.02 m | 7 |
+//! | [`Pendulum`] | `pendulum.elgen.toml` (a point mass, by its Lagrangian) | 1 |
+//! | [`CartPole`] | `cart_pole.elgen.toml` (a point-mass cart and a rigid pole) | 2 |
+//! | [`TwoLinkLagrangian`] | `two_link_lagrangian.elgen.toml` (the paper's arm as point masses + ½ J q̇²) | 2 |
+//! | [`TwoLinkExplicit`] | `two_link_explicit.elgen.toml` (the paper's arm as explicit M and G) | 2 |
 //!
 //! ```
 //! use elgen_robots::TwoLink;
@@ -49,6 +53,28 @@ pub mod panda9 {
 pub mod panda7 {
     include!(concat!(env!("OUT_DIR"), "/panda7.rs"));
 }
+
+/// A simple pendulum, defined by its Lagrangian.
+pub mod pendulum {
+    include!(concat!(env!("OUT_DIR"), "/pendulum.rs"));
+}
+/// A cart-pole, defined by its Lagrangian (a cart and a rigid pole).
+pub mod cart_pole {
+    include!(concat!(env!("OUT_DIR"), "/cart_pole.rs"));
+}
+/// The paper's two-link arm as point masses plus rotor inertias (no URDF).
+pub mod two_link_lagrangian {
+    include!(concat!(env!("OUT_DIR"), "/two_link_lagrangian.rs"));
+}
+/// The paper's two-link arm as explicit M(q) and G(q).
+pub mod two_link_explicit {
+    include!(concat!(env!("OUT_DIR"), "/two_link_explicit.rs"));
+}
+
+pub use cart_pole::CartPole;
+pub use pendulum::Pendulum;
+pub use two_link_explicit::TwoLinkExplicit;
+pub use two_link_lagrangian::TwoLinkLagrangian;
 
 pub use panda::Panda;
 pub use panda7::Panda7;

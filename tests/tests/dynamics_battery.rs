@@ -21,10 +21,12 @@ fn random_state(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>, Vec<f64>) 
     let q = model
         .coordinates
         .iter()
-        .map(|c| match model.bodies[c.body].kind {
-            JointKind::Revolute => rng.uniform(-std::f64::consts::PI, std::f64::consts::PI),
-            JointKind::Prismatic => rng.uniform(0.0, 0.04),
-        })
+        .map(
+            |c| match model.bodies[c.body.expect("a URDF coordinate has a body")].kind {
+                JointKind::Revolute => rng.uniform(-std::f64::consts::PI, std::f64::consts::PI),
+                JointKind::Prismatic => rng.uniform(0.0, 0.04),
+            },
+        )
         .collect();
     let n = model.dof();
     (q, rng.vec(n, -2.0, 2.0), rng.vec(n, -2.0, 2.0))

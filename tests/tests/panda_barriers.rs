@@ -82,8 +82,7 @@ fn effort_limits() -> Vector<7> {
     let names: Vec<&str> = model.coordinates.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, Panda7::default().coordinate_names());
     Vector::<7>::from_iterator(model.coordinates.iter().map(|c| {
-        model.bodies[c.body]
-            .limits
+        c.limits
             .effort
             .expect("every arm joint has an effort limit")
     }))

@@ -175,7 +175,12 @@ impl TryFrom<toml::Table> for ParametersSection {
                 }
                 other => (
                     num(other).ok_or(format!(
-                        "parameter `{k}`: expected a number or {{ value = …, doc = \"…\" }}"
+                        "parameter `{k}`: expected a number or {{ value = …, doc = \"…\" }}{}",
+                        if other.is_array() {
+                            " (a URDF's symbolic parameters are listed as symbolic = […])"
+                        } else {
+                            ""
+                        }
                     ))?,
                     None,
                 ),
@@ -339,6 +344,26 @@ pub(crate) fn desc_err(
     }
 }
 
+/// Byte offset of the line defining `name = …` in the `[parameters]` section.
+fn parameter_line(text: &str, name: &str) -> Option<usize> {
+    let mut in_section = false;
+    let mut pos = 0;
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') {
+            in_section = t.trim_start_matches('[').trim_end_matches(']').trim() == "parameters";
+        } else if in_section {
+            if let Some((k, _)) = t.split_once('=') {
+                if k.trim().trim_matches('"') == name {
+                    return Some(pos);
+                }
+            }
+        }
+        pos += line.len();
+    }
+    None
+}
+
 /// Line (1-based) and dotted key at byte `pos` of a TOML text.
 fn locate(text: &str, pos: usize) -> (u32, Option<String>) {
     let pos = pos.min(text.len());
@@ -393,13 +418,25 @@ impl Description {
     /// Parses description text; `path` is used in messages and to resolve `urdf`.
     pub fn from_str(text: &str, path: &Path) -> Result<Description, ModelError> {
         let mut d: Description = toml::from_str(text).map_err(|e| {
-            let (line, key) = match e.span() {
+            let (mut line, mut key) = match e.span() {
                 Some(s) => {
                     let (l, k) = locate(text, s.start);
                     (Some(l), k)
                 }
                 None => (None, None),
             };
+            // errors of one parameter entry: point at its line
+            if let Some(name) = e
+                .message()
+                .strip_prefix("parameter `")
+                .and_then(|r| r.split('`').next())
+            {
+                if let Some(pos) = parameter_line(text, name) {
+                    let (l, k) = locate(text, pos);
+                    line = Some(l);
+                    key = k;
+                }
+            }
             desc_err(path, line, key, e.message().trim().to_string())
         })?;
         d.path = path.to_path_buf();

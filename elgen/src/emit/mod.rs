@@ -318,6 +318,7 @@ pub fn dynamics_tokens(model: &Model, sd: &SymbolicDynamics, opts: &EmitOptions)
         quote! {
             #[doc = #doc]
             #[derive(Debug, Clone, Copy, PartialEq)]
+            #[allow(non_snake_case)] // parameter names as the description writes them (J1, L)
             pub struct #ty {
                 #(#fields)*
             }

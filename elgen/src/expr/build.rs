@@ -128,17 +128,18 @@ impl<'m> Scope<'m> {
         let mut v = Vec::new();
         match n {
             0 => {}
-            1 => v.extend(["q1".into(), "qd1 (or qdot1)".into(), "qdd1".into()]),
+            1 => v.extend([
+                "q1".into(),
+                "qd1 (or qdot1, NAME_dot)".into(),
+                "qdd1 (or NAME_ddot)".into(),
+            ]),
             _ => v.extend([
                 format!("q1..q{n}"),
-                format!("qd1..qd{n} (or qdot1..qdot{n})"),
-                format!("qdd1..qdd{n}"),
+                format!("qd1..qd{n} (or qdot1..qdot{n}, NAME_dot)"),
+                format!("qdd1..qdd{n} (or NAME_ddot)"),
             ]),
         }
-        for c in &self.model.coordinates {
-            v.push(c.name.clone());
-            v.push(format!("{}_dot", c.name));
-        }
+        v.extend(self.model.coordinates.iter().map(|c| c.name.clone()));
         v.extend(self.model.parameters.iter().map(|p| p.name.clone()));
         v.push("pi".into());
         v

@@ -73,7 +73,7 @@ pub fn states<const N: usize>(model: &Model, seed: u64) -> Vec<State<N>> {
                 .coordinates
                 .iter()
                 .map(|c| {
-                    let l = model.bodies[c.body].limits;
+                    let l = c.limits;
                     let lo = l
                         .lower
                         .unwrap_or(-std::f64::consts::PI)
