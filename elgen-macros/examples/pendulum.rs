@@ -68,13 +68,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "free swing from 1 rad, 5 s: energy {e0:.9} → {e1:.9} (relative drift {:.1e})",
         ((e1 - e0) / e0).abs()
     );
-    let b = SwingBarrier::new(p);
+    let b = PendulumSwingBarrier::new(p);
     println!(
         "barrier `{}`: h = {} (K = [{}, {}])",
-        SwingBarrier::NAME,
-        SwingBarrier::EXPRESSION,
-        SwingBarrier::K0,
-        SwingBarrier::K1
+        PendulumSwingBarrier::NAME,
+        PendulumSwingBarrier::EXPRESSION,
+        PendulumSwingBarrier::K0,
+        PendulumSwingBarrier::K1
     );
     let _ = b;
     Ok(())

@@ -53,9 +53,10 @@
 //!
 //! The macro implements `elgen_runtime::Dynamics<N>` for the struct, `Default` (the
 //! parameter defaults) unless `no_default`, inherent `DOF`, `COORDINATES`, `FRAMES`,
-//! `PARAMETERS` and `scale_parameters`, and one `<Name>Barrier` struct per barrier (which
-//! holds a copy of the model, so the struct must then derive `Debug, Clone, Copy,
-//! PartialEq`).
+//! `PARAMETERS` and `scale_parameters`, and one `<Struct><Name>Barrier` struct per
+//! barrier (`PendulumSwingBarrier`; it holds a copy of the model, so the struct must then
+//! derive `Debug, Clone, Copy, PartialEq`). With `urdf = …`, the barriers of the URDF's
+//! sidecar come along (`TwoLinkJointBoxBarrier` …).
 #![forbid(unsafe_code)]
 
 use std::collections::HashMap;

@@ -104,7 +104,7 @@ pub struct StructSpec {
 /// The expansion.
 #[derive(Debug, Clone)]
 pub struct Expansion {
-    /// The items (impls of `Dynamics`, barrier structs).
+    /// The items (impls of `Dynamics`, barrier structs named `<Struct><Name>Barrier`).
     pub tokens: TokenStream,
     /// Files read (the macro makes rustc track them with `include_bytes!`).
     pub inputs: Vec<PathBuf>,
@@ -202,10 +202,9 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
                     line: crate::model::error::Line(None),
                     key: Some("urdf".into()),
                     message: format!(
-                        "URDF file not found: {} (paths are relative to the crate's \
-                         manifest directory, {})",
-                        full.display(),
-                        spec.manifest_dir.display()
+                        "URDF file not found: `{}` (paths are relative to the crate's \
+                         manifest directory, CARGO_MANIFEST_DIR)",
+                        path.display()
                     ),
                 }
                 .into());

@@ -82,14 +82,14 @@ impl<'a> Builder<'a> {
         self.scope
             .build(&src.expr)
             .map(|b| b.value)
-            .map_err(|e| err(self.sys, &src.key, format!("\n{}", e.render(&src.text))))
+            .map_err(|e| err(self.sys, &src.key, e.explain(&src.text)))
     }
 
     fn build_no_frames(&self, src: &Source) -> Result<Sym, ModelError> {
         self.scope
             .build_without_frames(&src.expr)
             .map(|b| b.value)
-            .map_err(|e| err(self.sys, &src.key, format!("\n{}", e.render(&src.text))))
+            .map_err(|e| err(self.sys, &src.key, e.explain(&src.text)))
     }
 
     /// Error unless `s` avoids velocities (and accelerations; and `q` if `no_q`).
@@ -403,7 +403,7 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
                 for (i, src) in entries.iter().enumerate() {
                     let gi = scaled
                         .build(&src.expr)
-                        .map_err(|e| err(sys, &src.key, format!("\n{}", e.render(&src.text))))?
+                        .map_err(|e| err(sys, &src.key, e.explain(&src.text)))?
                         .value;
                     pe = pe + Sym::Const(w) * gi * ctx.q(i);
                 }

@@ -386,7 +386,7 @@ impl Description {
         let n = coordinates.len();
         let src = |key: String, t: &ExprText| -> Result<Source, ModelError> {
             let text = t.text();
-            let expr = parse(&text).map_err(|er| e(&key, format!("\n{}", er.render(&text))))?;
+            let expr = parse(&text).map_err(|er| e(&key, er.explain(&text)))?;
             Ok(Source { key, text, expr })
         };
         let triple = |key: String, v: &[ExprText]| -> Result<[Source; 3], ModelError> {

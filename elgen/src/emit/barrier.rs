@@ -45,9 +45,16 @@ pub fn barrier_tokens(model: &Model, sb: &SymbolicBarriers, opts: &EmitOptions) 
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
         runtime: quote!(#rt),
     };
+    // a user's struct (the derive macro) may share its module with other models: prefix
+    // the barrier types with the struct's name (`TwoLinkArmWallBarrier`)
+    let prefix = if opts.define_struct {
+        String::new()
+    } else {
+        model_ty.to_string()
+    };
     let mut out = TokenStream::new();
     for b in &sb.barriers {
-        out.extend(one(sb, b, &inputs, &rt, &model_ty));
+        out.extend(one(sb, b, &inputs, &rt, &model_ty, &prefix));
     }
     out
 }
@@ -58,12 +65,13 @@ fn one(
     inputs: &Inputs,
     rt: &syn::Path,
     model_ty: &proc_macro2::Ident,
+    prefix: &str,
 ) -> TokenStream {
     let n = sb.dof;
     let n_lit = Literal::usize_unsuffixed(n);
     let na = quote!(#rt::nalgebra);
     let vec_n = quote!(#rt::Vector<#n_lit>);
-    let ty = format_ident!("{}", barrier_type_name(&b.spec.name));
+    let ty = format_ident!("{prefix}{}", barrier_type_name(&b.spec.name));
     let name = b.spec.name.as_str();
     let expr = b.spec.expr.as_str();
     let (k0, k1) = (lit(b.spec.k0), lit(b.spec.k1));

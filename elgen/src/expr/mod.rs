@@ -332,6 +332,25 @@ impl ExprError {
             message: self.kind.to_string(),
         }
     }
+
+    /// The message first, then the source line and a caret under the column, indented:
+    /// the form used inside a longer error (a description key, a compile error).
+    ///
+    /// ```
+    /// let e = elgen::expr::parse("1 + * 2").unwrap_err();
+    /// assert_eq!(e.explain("1 + * 2"), "expected an operand, found `*`\n    1 + * 2\n        ^");
+    /// ```
+    pub fn explain(&self, source: &str) -> String {
+        let line: String = source
+            .chars()
+            .map(|c| if c.is_whitespace() { ' ' } else { c })
+            .collect();
+        format!(
+            "{}\n    {line}\n    {}^",
+            self.kind,
+            " ".repeat(self.column.saturating_sub(1))
+        )
+    }
 }
 
 /// A message drawn under a source line with a caret at a column (see
