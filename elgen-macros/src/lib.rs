@@ -47,7 +47,8 @@
 //! `M = [["…", …], …]`, `G = ["…", …]`; `body(name, mass, position = [x, y, z],
 //! rotation = [["y", "theta"]], inertia = [ixx, ixy, ixz, iyy, iyz, izz])`;
 //! `frame(name, position, rotation)`; `barrier(name, h, k0, k1)`; `gravity = [x, y, z]`;
-//! `samples = [[…], …]`; `no_default` (do not implement `Default`); `runtime = "path"`
+//! `samples = [[…], …]`; for a URDF `lock(joint_name = 0.02)` and
+//! `mimic = "independent"` (default `"coupled"`); `no_default` (do not implement `Default`); `runtime = "path"`
 //! (where `elgen_runtime` is, default `::elgen_runtime`). Field attribute:
 //! `#[elgen(default = 1.0)]` (required for a Lagrangian system; a URDF gives the values).
 //!
@@ -259,6 +260,7 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
     let mut runtime = String::from("::elgen_runtime");
     let mut section = LagrangianSection::default();
     let mut any_section = false;
+    let mut urdf_options = elgen::model::options::ModelOptions::new();
     let mut fallback = None;
     for a in input.attrs.iter().filter(|a| a.path().is_ident("elgen")) {
         fallback.get_or_insert(a.span());
@@ -273,6 +275,21 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
             match key.as_str() {
                 "no_default" => {
                     define_default = false;
+                    return Ok(());
+                }
+                "lock" => {
+                    m.parse_nested_meta(|inner| {
+                        let joint = inner
+                            .path
+                            .get_ident()
+                            .map(|i| i.to_string())
+                            .ok_or_else(|| inner.error("expected a joint name"))?;
+                        let v: Expr = inner.value()?.parse()?;
+                        let x = number(&v).ok_or_else(|| err(v.span(), "expected a number"))?;
+                        urdf_options = urdf_options.clone().with_locked(joint, x);
+                        Ok(())
+                    })?;
+                    spans.put("lock", kspan);
                     return Ok(());
                 }
                 "body" | "frame" | "barrier" | "coordinate" => {
@@ -384,6 +401,14 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                     spans.put("urdf", vspan);
                 }
                 "runtime" => runtime = string(&e).ok_or_else(|| err(vspan, "expected a path as a string"))?,
+                "mimic" => {
+                    let mode = match string(&e).as_deref() {
+                        Some("coupled") => elgen::model::options::MimicMode::Coupled,
+                        Some("independent") => elgen::model::options::MimicMode::Independent,
+                        _ => return Err(err(vspan, "expected \"coupled\" or \"independent\"")),
+                    };
+                    urdf_options = urdf_options.clone().with_mimic(mode);
+                }
                 "name" => {
                     d.name = Some(string(&e).ok_or_else(|| err(vspan, "expected a string"))?);
                     spans.put("name", vspan);
@@ -445,7 +470,7 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                         kspan,
                         format!(
                             "unknown key `{key}`; expected urdf, coordinates, coordinate(…), T, V, M, G, \
-                             body(…), frame(…), barrier(…), gravity, samples, name, no_default, runtime"
+                             body(…), frame(…), barrier(…), gravity, samples, name, lock(…), mimic, no_default, runtime"
                         ),
                     ))
                 }
@@ -472,10 +497,13 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                     "a URDF model takes no coordinates, T, V, M, G, body or frame (give one or the other)",
                 ));
             }
+            if let Some(g) = d.gravity {
+                urdf_options = urdf_options.with_gravity(g);
+            }
             System::Urdf {
                 path,
                 barriers: d.barriers,
-                gravity: d.gravity,
+                options: urdf_options,
             }
         }
         None => {

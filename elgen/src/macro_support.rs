@@ -77,8 +77,8 @@ pub enum System {
         path: PathBuf,
         /// Extra `[[barrier]]` entries.
         barriers: Vec<crate::description::BarrierEntry>,
-        /// Gravity override.
-        gravity: Option<[f64; 3]>,
+        /// Options on top of the sidecar's (gravity, locked joints, mimic mode).
+        options: ModelOptions,
     },
     /// A system defined by its Lagrangian; `parameters` are filled from the fields.
     Description(Description),
@@ -193,7 +193,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
         System::Urdf {
             path,
             barriers,
-            gravity,
+            options,
         } => {
             let full = spec.manifest_dir.join(path);
             if !full.is_file() {
@@ -228,10 +228,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
             };
             d.barriers.extend(barriers.iter().cloned());
             d.parameters.symbolic.clear();
-            let overrides = match gravity {
-                Some(g) => ModelOptions::new().with_gravity(*g),
-                None => ModelOptions::new(),
-            };
+            let overrides = options.clone();
             // first without symbolic parameters, to map the fields to selectors
             let (plain, _) = d.load_model_from(&full, &overrides, side.is_file())?;
             let mut selectors: Vec<String> = Vec::new();
