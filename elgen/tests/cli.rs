@@ -238,3 +238,106 @@ fn errors_are_reported_with_context_and_a_nonzero_exit() {
         .collect();
     assert_eq!(leftovers.len(), 1, "only bad.urdf remains: {leftovers:?}");
 }
+
+/// `eval --json` of a description that defines the system by its Lagrangian; `info` on it.
+fn eval_json(model: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let out = elgen()
+        .arg("eval")
+        .arg(model)
+        .args([
+            "--q", "0.3,-0.7", "--qd", "0.5,1.1", "--qdd", "0.2,-0.4", "--json",
+        ])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn descriptions_of_lagrangians_are_accepted_wherever_a_urdf_is() {
+    // the paper's arm three ways: URDF + sidecar, point masses + ½ J q̇², explicit M and G
+    let urdf = eval_json(&robots().join("two_link.urdf"), &[]);
+    for file in [
+        "two_link_lagrangian.elgen.toml",
+        "two_link_explicit.elgen.toml",
+    ] {
+        let v = eval_json(&robots().join(file), &[]);
+        assert_eq!(v["joints"], urdf["joints"], "{file}");
+        for key in ["M", "C", "Cqd", "G", "tau"] {
+            let flat = |x: &serde_json::Value| -> Vec<f64> {
+                let mut out = Vec::new();
+                let mut stack = vec![x.clone()];
+                while let Some(y) = stack.pop() {
+                    match y {
+                        serde_json::Value::Array(a) => stack.extend(a.into_iter().rev()),
+                        other => out.push(other.as_f64().unwrap()),
+                    }
+                }
+                out
+            };
+            let (a, b) = (flat(&v[key]), flat(&urdf[key]));
+            assert_eq!(a.len(), b.len());
+            let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{file} {key}: {x} vs {y}");
+            }
+        }
+    }
+    // parameters of a description are --param-able
+    let light = eval_json(
+        &robots().join("two_link_lagrangian.elgen.toml"),
+        &["--param", "m2=0"],
+    );
+    let m22 = light["M"][1][1].as_f64().unwrap();
+    assert!((m22 - 5.0).abs() < 1e-12, "m2 = 0 leaves J2 = 5: {m22}");
+
+    let out = elgen()
+        .arg("info")
+        .arg(robots().join("cart_pole.elgen.toml"))
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        s.contains("2 coordinates") && s.contains("defined by its Lagrangian"),
+        "{s}"
+    );
+    assert!(s.contains("tip") && s.contains("mc"), "{s}");
+
+    // the paper's printed gravity vector is rejected with the entries that break symmetry
+    let dir = scratch("cli_printed_g");
+    let text = std::fs::read_to_string(robots().join("two_link_explicit.elgen.toml")).unwrap();
+    let printed = text.replacen("g*r1*cos(joint1)", "g*r1*cos(joint2)", 1);
+    assert_ne!(printed, text);
+    let bad = dir.join("printed.elgen.toml");
+    std::fs::write(&bad, printed).unwrap();
+    let out = elgen()
+        .arg("eval")
+        .arg(&bad)
+        .args(["--q", "0,0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("printed.elgen.toml"), "{err}");
+    assert!(err.contains("key `lagrangian.G[1]`"), "{err}");
+    assert!(err.contains("∂G1/∂q2 ≠ ∂G2/∂q1"), "{err}");
+    // and CLI model options that only make sense for a URDF are refused
+    let out = elgen()
+        .arg("info")
+        .arg(robots().join("pendulum.elgen.toml"))
+        .args(["--lock", "theta=0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("URDF models only"));
+}
