@@ -6,7 +6,11 @@
 //!   `x` depends on a NaN/inf constant) and `x` itself neither a constant, a `Neg` nor a
 //!   constant multiple;
 //! - operands of `Add` and of non-constant `Mul` are ordered by id;
-//! - negations are pulled outward: no `Neg(Neg x)`, `Neg(Sub ..)`, `Neg(Mul(Const, ..))`.
+//! - negations are pulled outward: no `Neg(Neg x)`, `Neg(Sub ..)`, `Neg(Mul(Const, ..))`;
+//! - constant offsets are outermost and merged: a sum with a constant is `Add(x, Const c)`
+//!   with `x` not itself such a sum, and `x − c` is `x + (−c)`; two constants that cancel
+//!   to within 8 ε of their magnitude (rounding noise of constant arithmetic, e.g. the
+//!   same inertia summed in two orders) cancel exactly.
 
 use super::graph::{Graph, Id, Leaf, Node};
 
@@ -67,6 +71,157 @@ impl Graph {
         pair(s, c) || pair(c, s)
     }
 
+    /// `Some((x, c))` if `id` is `x + c` with `c` a constant (`Add` with a constant
+    /// operand; `x` is never itself such a sum in a simplifying graph).
+    fn offset(&self, id: Id) -> Option<(Id, f64)> {
+        match *self.node(id) {
+            Node::Add(p, q) => match (self.as_const(p), self.as_const(q)) {
+                (Some(c), None) => Some((q, c)),
+                (None, Some(c)) => Some((p, c)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// `x + c` in canonical form: constants merged, a cancellation to within rounding of
+    /// the merged constants (|c1 + c2| ≤ 8 ε max(|c1|, |c2|)) taken as exact zero.
+    fn plus_const(&mut self, x: Id, c1: f64, c2: f64) -> Id {
+        let c = c1 + c2;
+        let c = if c.abs() <= 8.0 * f64::EPSILON * c1.abs().max(c2.abs()) {
+            0.0
+        } else {
+            c
+        };
+        if c == 0.0 {
+            return x;
+        }
+        let k = self.constant(c);
+        let (a, b) = Self::ordered(x, k);
+        self.intern(Node::Add(a, b))
+    }
+
+    /// Constant offsets pulled outward so that they merge: `(x + c1) + c2 → x + (c1 + c2)`,
+    /// `(x + c) ± y → (x ± y) + c`, `y − (x + c) → (y − x) − c`, `c1 − (x + c2) →
+    /// (c1 − c2) − x` (`x − c` is kept as `x + (−c)`). `None` if no rule applies.
+    fn add_offsets(&mut self, a: Id, b: Id, minus: bool) -> Option<Id> {
+        // x ± x is the like-term rule's (2·x, 0)
+        if a == b || self.is_nonfinite(a) || self.is_nonfinite(b) {
+            return None;
+        }
+        let sign = if minus { -1.0 } else { 1.0 };
+        let (ca, cb) = (self.as_const(a), self.as_const(b));
+        let (oa, ob) = (self.offset(a), self.offset(b));
+        match (ca, cb, oa, ob) {
+            // (x + c1) ± c2
+            (None, Some(c2), Some((x, c1)), _) => Some(self.plus_const(x, c1, sign * c2)),
+            // x − c (not an offset) → x + (−c)
+            (None, Some(c2), None, _) if minus => Some(self.plus_const(a, 0.0, -c2)),
+            // c1 + (x + c2)
+            (Some(c1), None, _, Some((x, c2))) if !minus => Some(self.plus_const(x, c1, c2)),
+            // c1 − (x + c2) → (c1 − c2) − x
+            (Some(c1), None, _, Some((x, c2))) => {
+                let k = self.constant(c1 - c2);
+                Some(self.sub(k, x))
+            }
+            (None, None, Some((x, c1)), Some((y, c2))) => {
+                let s = if minus {
+                    self.sub(x, y)
+                } else {
+                    self.add(x, y)
+                };
+                Some(self.plus_const_any(s, c1, sign * c2))
+            }
+            (None, None, Some((x, c1)), None) => {
+                let s = if minus {
+                    self.sub(x, b)
+                } else {
+                    self.add(x, b)
+                };
+                Some(self.plus_const_any(s, c1, 0.0))
+            }
+            (None, None, None, Some((y, c2))) => {
+                let s = if minus {
+                    self.sub(a, y)
+                } else {
+                    self.add(a, y)
+                };
+                Some(self.plus_const_any(s, 0.0, sign * c2))
+            }
+            _ => None,
+        }
+    }
+
+    /// Like terms one level down: `(p ± k1·v) ± k2·v → p ± (k1 ± k2)·v` (and with the
+    /// like term first, or the sum on the right of `+`), so that `y + 0.176 x − 0.088 x −
+    /// 0.088 x` collapses to `y`. Coefficients that cancel to within 8 ε are zero.
+    fn merge_like(&mut self, a: Id, b: Id, minus: bool) -> Option<Id> {
+        if a == b || self.is_nonfinite(a) || self.is_nonfinite(b) {
+            return None;
+        }
+        let sign = if minus { -1.0 } else { 1.0 };
+        let combine = |k1: f64, k2: f64| {
+            let k = k1 + k2;
+            if k.abs() <= 8.0 * f64::EPSILON * k1.abs().max(k2.abs()) {
+                0.0
+            } else {
+                k
+            }
+        };
+        let (kb, vb) = self.split(b);
+        let vb = vb?;
+        // a = p + q or p − q, with q or p like b
+        let (p, q, q_sign) = match *self.node(a) {
+            Node::Add(p, q) => (p, q, 1.0),
+            Node::Sub(p, q) => (p, q, -1.0),
+            _ => {
+                // a + (p ± q) with p or q like a
+                if minus {
+                    return None;
+                }
+                return match *self.node(b) {
+                    Node::Add(..) | Node::Sub(..) => self.merge_like(b, a, false),
+                    _ => None,
+                };
+            }
+        };
+        let (kq, vq) = self.split(q);
+        if vq == Some(vb) && self.as_const(q).is_none() {
+            let k = combine(q_sign * kq, sign * kb);
+            let t = self.scale(k.abs(), Some(vb));
+            return Some(if k < 0.0 {
+                self.sub(p, t)
+            } else {
+                self.add(p, t)
+            });
+        }
+        let (kp, vp) = self.split(p);
+        if vp == Some(vb) && self.as_const(p).is_none() {
+            let k = combine(kp, sign * kb);
+            let t = self.scale(k, Some(vb));
+            return Some(if q_sign < 0.0 {
+                self.sub(t, q)
+            } else {
+                self.add(t, q)
+            });
+        }
+        None
+    }
+
+    /// `s + c1 + c2` for any `s` (which may itself have become a constant or an offset).
+    fn plus_const_any(&mut self, s: Id, c1: f64, c2: f64) -> Id {
+        if let Some(v) = self.as_const(s) {
+            return self.constant(v + c1 + c2);
+        }
+        match self.offset(s) {
+            Some((x, c0)) => {
+                let c = c0 + c1;
+                self.plus_const(x, c, c2)
+            }
+            None => self.plus_const(s, c1, c2),
+        }
+    }
+
     fn ordered(a: Id, b: Id) -> (Id, Id) {
         if a <= b {
             (a, b)
@@ -94,6 +249,12 @@ impl Graph {
             (Node::Sub(x, y), _) if y == b && !self.is_nonfinite(b) => return x,
             (_, Node::Sub(x, y)) if y == a && !self.is_nonfinite(a) => return x,
             _ => {}
+        }
+        if let Some(r) = self.add_offsets(a, b, false) {
+            return r;
+        }
+        if let Some(r) = self.merge_like(a, b, false) {
+            return r;
         }
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);
@@ -144,6 +305,12 @@ impl Graph {
             (Node::Add(x, y), _) if x == b && !self.is_nonfinite(b) => return y,
             (_, Node::Sub(x, y)) if x == a && !self.is_nonfinite(a) => return y,
             _ => {}
+        }
+        if let Some(r) = self.add_offsets(a, b, true) {
+            return r;
+        }
+        if let Some(r) = self.merge_like(a, b, true) {
+            return r;
         }
         let (ka, xa) = self.split(a);
         let (kb, xb) = self.split(b);
