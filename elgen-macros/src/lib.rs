@@ -339,8 +339,8 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                             let inertia = get("inertia")
                                 .map(|(_, _, v)| array(v)?.into_iter().map(expr_text).collect::<syn::Result<Vec<_>>>())
                                 .transpose()?;
-                            if let Some((_, _, v)) = get("inertia") {
-                                if let Expr::Array(arr) = v {
+                            if let Some((_, _, Expr::Array(arr))) = get("inertia") {
+                                {
                                     for (i, c) in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"].iter().enumerate() {
                                         if let Some(x) = arr.elems.iter().nth(i) {
                                             spans.put(format!("{base}.inertia.{c}"), x.span());
@@ -514,7 +514,7 @@ fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
                      (`coordinates = [\"x\", \"theta\"]`) with T and V, M, or body(…) entries",
                 ));
             }
-            System::Description(d)
+            System::Description(Box::new(d))
         }
     };
     Ok(Parsed {

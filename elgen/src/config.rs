@@ -34,7 +34,7 @@ pub enum Error {
         /// The description that declares it.
         file: PathBuf,
         /// What is wrong.
-        source: crate::barrier::BarrierError,
+        source: Box<crate::barrier::BarrierError>,
     },
     /// An output could not be written.
     #[error("{}: cannot write: {source}", path.display())]
@@ -269,7 +269,7 @@ pub fn generate_one(
         let sb = crate::barrier::derive_barriers(&model, &barriers).map_err(|source| {
             Error::Barrier {
                 file: file.clone(),
-                source,
+                source: Box::new(source),
             }
         })?;
         for b in &sb.barriers {

@@ -19,7 +19,7 @@
 //! let spec = StructSpec {
 //!     type_name: "Pendulum".into(),
 //!     fields: vec![Field::new("m", Some(1.0)), Field::new("l", Some(0.5))],
-//!     system: System::Description(d),
+//!     system: System::Description(Box::new(d)),
 //!     manifest_dir: ".".into(),
 //!     define_default: true,
 //!     runtime_path: "::elgen_runtime".into(),
@@ -81,7 +81,7 @@ pub enum System {
         options: ModelOptions,
     },
     /// A system defined by its Lagrangian; `parameters` are filled from the fields.
-    Description(Description),
+    Description(Box<Description>),
 }
 
 /// What the macro hands to [`expand`].
@@ -118,7 +118,7 @@ pub enum ExpandError {
     Model(#[from] ModelError),
     /// A barrier is invalid.
     #[error("{0}")]
-    Barrier(#[from] BarrierError),
+    Barrier(Box<BarrierError>),
     /// A field does not fit the model.
     #[error("field `{field}`: {message}")]
     Field {
@@ -274,7 +274,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
             (model, d, inputs)
         }
         System::Description(d) => {
-            let mut d = d.clone();
+            let mut d = (**d).clone();
             d.parameters.values = spec
                 .fields
                 .iter()
@@ -311,7 +311,8 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
     let mut tokens = dynamics_tokens(&model, &sd, &opts);
     let specs = description.barrier_specs();
     if !specs.is_empty() {
-        let sb = crate::barrier::derive_barriers(&model, &specs)?;
+        let sb = crate::barrier::derive_barriers(&model, &specs)
+            .map_err(|e| ExpandError::Barrier(Box::new(e)))?;
         tokens.extend(barrier_tokens(&model, &sb, &opts));
     }
     Ok(Expansion { tokens, inputs })

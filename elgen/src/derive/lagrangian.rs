@@ -70,6 +70,9 @@ fn uses(g: &Graph, root: Id) -> Uses {
     u
 }
 
+/// A placement built: rotation (row-major), origin, the angles of its rotations.
+type Placed = ([Sym; 9], [Sym; 3], Vec<Sym>);
+
 /// Builds the expressions of one system into one graph.
 struct Builder<'a> {
     sys: &'a LagrangianSystem,
@@ -113,8 +116,8 @@ impl<'a> Builder<'a> {
         Ok(())
     }
 
-    /// Rotation (row-major) and origin of a placement.
-    fn placement(&self, p: &ExprPlacement) -> Result<([Sym; 9], [Sym; 3], Vec<Sym>), ModelError> {
+    /// Rotation (row-major) and origin of a placement, and its rotation angles.
+    fn placement(&self, p: &ExprPlacement) -> Result<Placed, ModelError> {
         let mut pos: [Sym; 3] = std::array::from_fn(|_| Sym::Const(0.0));
         for (k, src) in p.position.iter().enumerate() {
             let v = self.build_no_frames(src)?;
@@ -435,8 +438,8 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
     let cqd: Vec<Sym> = (0..n)
         .map(|i| {
             let mut s = Sym::Const(0.0);
-            for j in 0..n {
-                s = s + c.get(i, j).clone() * qd[j].clone();
+            for (j, v) in qd.iter().enumerate() {
+                s = s + c.get(i, j).clone() * v.clone();
             }
             s
         })
@@ -445,8 +448,8 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
     let tau: Vec<Sym> = (0..n)
         .map(|i| {
             let mut s = nle[i].clone();
-            for j in 0..n {
-                s = s + m.get(i, j).clone() * qdd[j].clone();
+            for (j, a) in qdd.iter().enumerate() {
+                s = s + m.get(i, j).clone() * a.clone();
             }
             s
         })
@@ -582,7 +585,7 @@ fn check_positive_definite(
                 d -= l[j * n + k] * l[j * n + k];
             }
             let scale = v[j * n + j].abs().max(f64::MIN_POSITIVE);
-            if !(d > CHECK_TOL * scale) {
+            if d.is_nan() || d <= CHECK_TOL * scale {
                 return Err(err(
                     sys,
                     key,
@@ -643,7 +646,7 @@ fn check_quadratic(
         quad *= 0.5;
         let tv = v[n * n];
         let scale = scale.max(tv.abs()).max(f64::MIN_POSITIVE);
-        if !((tv - quad).abs() <= CHECK_TOL * scale) {
+        if (tv - quad).is_nan() || (tv - quad).abs() > CHECK_TOL * scale {
             return Err(err(
                 sys,
                 key,
