@@ -14,6 +14,27 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     libm::sincos(x)
 }
 
+/// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
+/// with FMA (`-C target-cpu=native` on such a machine, or `-C target-feature=+fma`),
+/// otherwise the product and the sum (two roundings), exactly what generated code
+/// computed before it used this function. Generated code calls it for every product that
+/// is used once, by a sum.
+///
+/// ```
+/// assert_eq!(elgen_runtime::math::fma(2.0, 3.0, 1.0), 7.0);
+/// ```
+#[inline(always)]
+pub fn fma(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(target_feature = "fma")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        a * b + c
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

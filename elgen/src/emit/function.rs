@@ -74,6 +74,7 @@ impl<'a> FnEmitter<'a> {
         let mut used_args: BTreeSet<&str> = BTreeSet::new();
         let mut stmts = TokenStream::new();
         let mut interior: Vec<(Id, TokenStream)> = Vec::new();
+        let fusion = self.fusion(&live, roots);
         for &id in &live {
             match *self.graph.node(id) {
                 Node::Const(_) => {}
@@ -124,10 +125,17 @@ impl<'a> FnEmitter<'a> {
                         }
                     }
                 }
-                node => interior.push((id, self.expr(node))),
+                _ if fusion.absorbed.contains(&id) => {}
+                node => {
+                    let e = match fusion.fma.get(&id) {
+                        Some(f) => self.fma_expr(f),
+                        None => self.expr(node),
+                    };
+                    interior.push((id, e));
+                }
             }
         }
-        stmts.extend(self.chunked(&interior, roots));
+        stmts.extend(self.chunked(&interior, roots, &fusion));
         for a in args {
             if !used_args.contains(a) {
                 let a = format_ident!("{}", a);
@@ -183,7 +191,12 @@ impl<'a> FnEmitter<'a> {
     /// writer recurses once per scope: the Panda's Coriolis matrix (≈ 3 900 `let`s)
     /// overflowed rustc's stack in optimized builds with debug info. Blocks bound the
     /// nesting depth by about `n / CHUNK + CHUNK`.
-    fn chunked(&self, interior: &[(Id, TokenStream)], roots: &[Id]) -> TokenStream {
+    fn chunked(
+        &self,
+        interior: &[(Id, TokenStream)],
+        roots: &[Id],
+        fusion: &Fusion,
+    ) -> TokenStream {
         if interior.len() <= CHUNK {
             let mut out = TokenStream::new();
             for (id, e) in interior {
@@ -200,7 +213,7 @@ impl<'a> FnEmitter<'a> {
             .collect();
         let mut last_use: BTreeMap<Id, usize> = BTreeMap::new();
         for (k, (id, _)) in interior.iter().enumerate() {
-            for child in self.graph.node(*id).children() {
+            for child in fusion.operands(self.graph, *id) {
                 if chunk_of.contains_key(&child) {
                     let e = last_use.entry(child).or_insert(0);
                     *e = (*e).max(k / CHUNK);
@@ -233,6 +246,70 @@ impl<'a> FnEmitter<'a> {
             }
         }
         out
+    }
+
+    /// Which `a·b ± c` become one `math::fma(a, b, ±c)`: a product used exactly once, by
+    /// an addition or subtraction, and not itself a root (its `let` is then not emitted).
+    fn fusion(&self, live: &[Id], roots: &[Id]) -> Fusion {
+        let mut uses: BTreeMap<Id, usize> = BTreeMap::new();
+        for &id in live {
+            for c in self.graph.node(id).children() {
+                *uses.entry(c).or_insert(0) += 1;
+            }
+        }
+        for r in roots {
+            *uses.entry(*r).or_insert(0) += 2; // a root's value is always needed
+        }
+        let single_mul =
+            |id: Id| matches!(self.graph.node(id), Node::Mul(..)) && uses.get(&id) == Some(&1);
+        let mut f = Fusion::default();
+        for &id in live {
+            let (x, y, minus) = match *self.graph.node(id) {
+                Node::Add(x, y) => (x, y, false),
+                Node::Sub(x, y) => (x, y, true),
+                _ => continue,
+            };
+            // prefer the second operand (the later, usually the deeper, product)
+            let pick = if single_mul(y) && !f.absorbed.contains(&y) {
+                Some((y, x, false))
+            } else if single_mul(x) && !f.absorbed.contains(&x) {
+                Some((x, y, true))
+            } else {
+                None
+            };
+            let Some((m, other, mul_first)) = pick else {
+                continue;
+            };
+            let Node::Mul(a, b) = *self.graph.node(m) else {
+                continue;
+            };
+            // x + a·b, a·b + y, x − a·b = fma(−a, b, x), a·b − y = fma(a, b, −y)
+            let (neg_product, neg_addend) = match (minus, mul_first) {
+                (false, _) => (false, false),
+                (true, false) => (true, false),
+                (true, true) => (false, true),
+            };
+            f.absorbed.insert(m);
+            f.fma.insert(
+                id,
+                Fma {
+                    a,
+                    b,
+                    c: other,
+                    neg_product,
+                    neg_addend,
+                },
+            );
+        }
+        f
+    }
+
+    fn fma_expr(&self, f: &Fma) -> TokenStream {
+        let rt = &self.inputs.runtime;
+        let (a, b, c) = (self.operand(f.a), self.operand(f.b), self.operand(f.c));
+        let a = if f.neg_product { quote!(-#a) } else { a };
+        let c = if f.neg_addend { quote!(-#c) } else { c };
+        quote!(#rt::math::fma(#a, #b, #c))
     }
 
     fn operand(&self, id: Id) -> TokenStream {
@@ -293,6 +370,35 @@ impl<'a> FnEmitter<'a> {
                 let a = self.operand(a);
                 quote!(#a.#call)
             }
+        }
+    }
+}
+
+/// One fused multiply-add `±a·b ± c` replacing the node that adds the product `a·b`.
+#[derive(Debug, Clone, Copy)]
+struct Fma {
+    a: Id,
+    b: Id,
+    c: Id,
+    neg_product: bool,
+    neg_addend: bool,
+}
+
+/// The fused multiply-adds of one function (see [`FnEmitter::fusion`]).
+#[derive(Debug, Default)]
+struct Fusion {
+    /// Consumer node → its fused form.
+    fma: BTreeMap<Id, Fma>,
+    /// Products computed inside an `fma` (no `let` of their own).
+    absorbed: BTreeSet<Id>,
+}
+
+impl Fusion {
+    /// The values node `id` reads once emitted (a fused node reads `a`, `b`, `c`).
+    fn operands(&self, g: &Graph, id: Id) -> Vec<Id> {
+        match self.fma.get(&id) {
+            Some(f) => vec![f.a, f.b, f.c],
+            None => g.node(id).children().collect(),
         }
     }
 }
