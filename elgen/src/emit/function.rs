@@ -269,10 +269,13 @@ impl<'a> FnEmitter<'a> {
                 Node::Sub(x, y) => (x, y, true),
                 _ => continue,
             };
-            // prefer the second operand (the later, usually the deeper, product)
-            let pick = if single_mul(y) && !f.absorbed.contains(&y) {
+            // prefer the second operand (the later, usually the deeper, product); never
+            // chain (an addend that is itself a fused sum): `a·b + c·d + e·f` as nested
+            // fmas has a longer critical path than two fmas side by side
+            let chained = |c: Id| f.fma.contains_key(&c);
+            let pick = if single_mul(y) && !f.absorbed.contains(&y) && !chained(x) {
                 Some((y, x, false))
-            } else if single_mul(x) && !f.absorbed.contains(&x) {
+            } else if single_mul(x) && !f.absorbed.contains(&x) && !chained(y) {
                 Some((x, y, true))
             } else {
                 None
