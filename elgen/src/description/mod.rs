@@ -108,7 +108,8 @@ pub struct Description {
 
 /// The `[parameters]` section: for a URDF, `symbolic = [selectors]`; for a system
 /// defined by its Lagrangian, one entry per parameter with its default value,
-/// `m = 1.0` or `m = { value = 1.0, doc = "bob mass [kg]" }` (in file order).
+/// `m = 1.0  # bob mass [kg]` (the trailing comment becomes the parameter's doc) or
+/// `m = { value = 1.0, doc = "bob mass [kg]" }`, in file order.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(try_from = "toml::Table")]
 pub struct ParametersSection {
@@ -440,6 +441,18 @@ impl Description {
             desc_err(path, line, key, e.message().trim().to_string())
         })?;
         d.path = path.to_path_buf();
+        // `m = 1.0  # bob mass [kg]`: a trailing comment documents the parameter
+        for p in &mut d.parameters.values {
+            if p.doc.is_none() {
+                p.doc = parameter_line(text, &p.name).and_then(|pos| {
+                    let line = text[pos..].lines().next().unwrap_or("");
+                    let (_, value) = line.split_once('=')?;
+                    let (_, comment) = value.split_once('#')?;
+                    let c = comment.trim();
+                    (!c.is_empty()).then(|| c.to_string())
+                });
+            }
+        }
         if let Some(g) = d.gravity {
             if g.iter().any(|v| !v.is_finite()) {
                 return Err(desc_err(
@@ -711,6 +724,22 @@ snap_tolerance = false
             }
             assert!(s.contains(&format!("key `{key}`")), "{text}: {s}");
         }
+    }
+
+    #[test]
+    fn parameter_comments_become_docs() {
+        let d = parse(
+            "coordinates = [\"x\"]\n[parameters]\nm = 2.0   # cart mass [kg]\nk = { value = 3, doc = \"spring [N/m]\" }  # ignored\nc = 1\n",
+        )
+        .unwrap();
+        let docs: Vec<Option<&str>> = d
+            .parameters
+            .values
+            .iter()
+            .map(|p| p.doc.as_deref())
+            .collect();
+        assert_eq!(docs, [Some("cart mass [kg]"), Some("spring [N/m]"), None]);
+        assert_eq!(d.parameters.values[1].value, 3.0);
     }
 
     #[test]
