@@ -26,8 +26,8 @@
 //! quantities, 1e-9: far above the rounding of a few hundred operations (~1e-13) and far
 //! below any modelling error.
 
-use super::symbolic::SymbolicDynamics;
-use super::{christoffel, Mat};
+use super::symbolic::{coriolis_from_mass_matrix, Outputs, SymbolicDynamics};
+use super::Mat;
 use crate::expr::Scope;
 use crate::model::error::{Line, ModelError};
 use crate::model::lagrangian::{Axis, ExprPlacement, Kinetic, LagrangianSystem, Potential, Source};
@@ -421,20 +421,7 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
     }
 
     // Coriolis and the rest
-    let dm: Vec<Mat<Sym>> = (0..n)
-        .map(|k| {
-            let mut d = Mat::zeros(n);
-            for i in 0..n {
-                for j in i..n {
-                    let e = m.get(i, j).diff(Leaf::Q(k as u32));
-                    d.set(i, j, e.clone());
-                    d.set(j, i, e);
-                }
-            }
-            d
-        })
-        .collect();
-    let c = christoffel(&dm, &qd);
+    let c = coriolis_from_mass_matrix(&m, &qd);
     let cqd: Vec<Sym> = (0..n)
         .map(|i| {
             let mut s = Sym::Const(0.0);
@@ -454,42 +441,19 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
             s
         })
         .collect();
-
-    let ids = |v: &[Sym]| ctx.ids(v);
-    let mass_matrix = ids(m.entries());
-    let coriolis_matrix = ids(c.entries());
-    let coriolis_times_qd = ids(&cqd);
-    let gravity = ids(&g);
-    let inverse_dynamics = ids(&tau);
-    let nonlinear_effects = ids(&nle);
-    let kinetic_energy = ctx.id(&ke);
-    let potential_energy = ctx.id(&pe);
-    let frames = frames
-        .iter()
-        .map(|(r, p)| {
-            let rot = ids(r);
-            let pos = ids(p);
-            (
-                std::array::from_fn(|i| rot[i]),
-                std::array::from_fn(|i| pos[i]),
-            )
-        })
-        .collect();
-    drop((qd, qdd, m, dm, c, cqd, g, tau, nle, ke, pe));
-    drop(b);
-    Ok(SymbolicDynamics {
-        graph: ctx.into_graph(),
-        dof: n,
-        mass_matrix,
-        coriolis_matrix,
-        coriolis_times_qd,
-        gravity,
-        inverse_dynamics,
-        nonlinear_effects,
-        kinetic_energy,
-        potential_energy,
+    drop((qd, qdd, b));
+    Ok(Outputs {
+        mass_matrix: m,
+        coriolis_matrix: c,
+        coriolis_times_qd: cqd,
+        gravity: g,
+        inverse_dynamics: tau,
+        nonlinear_effects: nle,
+        kinetic_energy: ke,
+        potential_energy: pe,
         frames,
-    })
+    }
+    .into_dynamics(ctx, n))
 }
 
 /// Deterministic velocities for the checks: a fixed irrational-looking pattern.

@@ -158,6 +158,33 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let params: Vec<Sym> = (0..model.parameters.len()).map(|i| ctx.param(i)).collect();
 
     let m = crba(model, &params, &q);
+    let c = coriolis_from_mass_matrix(&m, &qd);
+    let outputs = Outputs {
+        coriolis_times_qd: rnea(model, &params, &q, Some(&qd), None, [0.0; 3]),
+        gravity: rnea(model, &params, &q, None, None, model.gravity),
+        inverse_dynamics: rnea(model, &params, &q, Some(&qd), Some(&qdd), model.gravity),
+        nonlinear_effects: rnea(model, &params, &q, Some(&qd), None, model.gravity),
+        kinetic_energy: kinetic_energy(model, &params, &q, &qd),
+        potential_energy: potential_energy(model, &params, &q),
+        frames: frame_poses(model, &q)
+            .into_iter()
+            .map(|(r, p)| {
+                let [r0, r1, r2] = r.0;
+                let rot: Vec<Sym> = [r0, r1, r2].into_iter().flatten().collect();
+                (std::array::from_fn(|i| rot[i].clone()), p.0)
+            })
+            .collect(),
+        mass_matrix: m,
+        coriolis_matrix: c,
+    };
+    drop((q, qd, qdd, params));
+    outputs.into_dynamics(ctx, n)
+}
+
+/// `∂M/∂q_k` for every coordinate (symmetric entries differentiated once), then the
+/// Christoffel-consistent `C(q, q̇)`: shared by the URDF and the Lagrangian paths.
+pub(crate) fn coriolis_from_mass_matrix(m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
+    let n = qd.len();
     let dm: Vec<Mat<Sym>> = (0..n)
         .map(|k| {
             let mut d = Mat::zeros(n);
@@ -171,48 +198,61 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
             d
         })
         .collect();
-    let c = christoffel(&dm, &qd);
-    let cqd = rnea(model, &params, &q, Some(&qd), None, [0.0; 3]);
-    let g = rnea(model, &params, &q, None, None, model.gravity);
-    let tau = rnea(model, &params, &q, Some(&qd), Some(&qdd), model.gravity);
-    let nle = rnea(model, &params, &q, Some(&qd), None, model.gravity);
-    let ke = kinetic_energy(model, &params, &q, &qd);
-    let pe = potential_energy(model, &params, &q);
-    let frames = frame_poses(model, &q);
+    christoffel(&dm, qd)
+}
 
-    let ids = |v: &[Sym]| ctx.ids(v);
-    let mass_matrix = ids(m.entries());
-    let coriolis_matrix = ids(c.entries());
-    let coriolis_times_qd = ids(&cqd);
-    let gravity = ids(&g);
-    let inverse_dynamics = ids(&tau);
-    let nonlinear_effects = ids(&nle);
-    let kinetic_energy = ctx.id(&ke);
-    let potential_energy = ctx.id(&pe);
-    let frames = frames
-        .iter()
-        .map(|(r, p)| {
-            let rot: Vec<Sym> = r.0.iter().flatten().cloned().collect();
-            let rot = ids(&rot);
-            let pos = ids(&p.0);
-            (
-                std::array::from_fn(|i| rot[i]),
-                std::array::from_fn(|i| pos[i]),
-            )
-        })
-        .collect();
-    drop((q, qd, qdd, params, m, dm, c, cqd, g, tau, nle, ke, pe));
-    SymbolicDynamics {
-        graph: ctx.into_graph(),
-        dof: n,
-        mass_matrix,
-        coriolis_matrix,
-        coriolis_times_qd,
-        gravity,
-        inverse_dynamics,
-        nonlinear_effects,
-        kinetic_energy,
-        potential_energy,
-        frames,
+/// Every output as symbolic values of one graph, before they become roots.
+pub(crate) struct Outputs {
+    pub mass_matrix: Mat<Sym>,
+    pub coriolis_matrix: Mat<Sym>,
+    pub coriolis_times_qd: Vec<Sym>,
+    pub gravity: Vec<Sym>,
+    pub inverse_dynamics: Vec<Sym>,
+    pub nonlinear_effects: Vec<Sym>,
+    pub kinetic_energy: Sym,
+    pub potential_energy: Sym,
+    /// Rotation (row-major) and origin of each frame.
+    pub frames: Vec<([Sym; 9], [Sym; 3])>,
+}
+
+impl Outputs {
+    /// The roots in `ctx`'s graph, which is then taken out of the context (every `Sym` of
+    /// it is dropped here, so the graph is not copied).
+    pub fn into_dynamics(self, ctx: SymContext, dof: usize) -> SymbolicDynamics {
+        let ids = |v: &[Sym]| ctx.ids(v);
+        // (the order of these calls fixes the ids of materialized constants)
+        let mass_matrix = ids(self.mass_matrix.entries());
+        let coriolis_matrix = ids(self.coriolis_matrix.entries());
+        let coriolis_times_qd = ids(&self.coriolis_times_qd);
+        let gravity = ids(&self.gravity);
+        let inverse_dynamics = ids(&self.inverse_dynamics);
+        let nonlinear_effects = ids(&self.nonlinear_effects);
+        let kinetic_energy = ctx.id(&self.kinetic_energy);
+        let potential_energy = ctx.id(&self.potential_energy);
+        let frames = self
+            .frames
+            .iter()
+            .map(|(r, p)| {
+                let (rot, pos) = (ids(r), ids(p));
+                (
+                    std::array::from_fn(|i| rot[i]),
+                    std::array::from_fn(|i| pos[i]),
+                )
+            })
+            .collect();
+        drop(self);
+        SymbolicDynamics {
+            graph: ctx.into_graph(),
+            dof,
+            mass_matrix,
+            coriolis_matrix,
+            coriolis_times_qd,
+            gravity,
+            inverse_dynamics,
+            nonlinear_effects,
+            kinetic_energy,
+            potential_energy,
+            frames,
+        }
     }
 }
