@@ -40,7 +40,6 @@
 //! `M`, `G` and barriers, not in the placements themselves — `x(frame)`, `y(…)`, `z(…)`,
 //! `dist(…, …)` of the bodies and frames. A number can be written as a TOML number.
 
-use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
@@ -620,13 +619,4 @@ fn default_samples(coordinates: &[Coordinate]) -> Vec<Vec<f64>> {
         );
     }
     out
-}
-
-/// Resolves `path` relative to the directory of `base` (unless absolute).
-pub fn relative_to(base: &Path, path: &Path) -> PathBuf {
-    if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        base.parent().unwrap_or(Path::new("")).join(path)
-    }
 }
