@@ -6,8 +6,9 @@
 //! inertias) exist once, which is what the combined entry point `terms()` of generated
 //! code exploits; each output's own cost is the operation count of its live subgraph.
 
-use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use super::{crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
 use crate::model::Model;
+use crate::scalar::Scalar;
 use crate::sym::{Graph, Id, Leaf, OpCount, Sym, SymContext};
 
 /// The derived outputs of a model, as roots into one graph.
@@ -183,6 +184,14 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
 
 /// `∂M/∂q_k` for every coordinate (symmetric entries differentiated once), then the
 /// Christoffel-consistent `C(q, q̇)`: shared by the URDF and the Lagrangian paths.
+///
+/// The Christoffel sum `C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k` is regrouped
+/// as `C = ½ (Ṁ + P − Pᵀ)` with `P_ij = Σ_k ∂_j M_ik q̇_k`: each `∂M/∂q_j` is consumed
+/// by column `j` of `P` right where it is computed, instead of by three sums scattered
+/// over the matrix, which keeps far fewer values alive (Panda9 C: 1 012 → 866 ns,
+/// docs/performance.md). `Ṁ − 2C = Pᵀ − P` is skew-symmetric by construction. The
+/// numeric reference ([`super::christoffel`]) keeps the textbook sum, so the tests
+/// compare two groupings.
 pub(crate) fn coriolis_from_mass_matrix(m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
     let n = qd.len();
     let dm: Vec<Mat<Sym>> = (0..n)
@@ -198,7 +207,32 @@ pub(crate) fn coriolis_from_mass_matrix(m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
             d
         })
         .collect();
-    christoffel(&dm, qd)
+    let half = Sym::from_f64(0.5);
+    // P_ij = Σ_k ∂_j M_ik q̇_k = (∂M/∂q_j · q̇)_i: column j of P needs only ∂M/∂q_j
+    let mut p = Mat::zeros(n);
+    for (j, dmj) in dm.iter().enumerate() {
+        for i in 0..n {
+            let mut acc = Sym::zero();
+            for (k, qdk) in qd.iter().enumerate() {
+                acc = acc + dmj.get(i, k).clone() * qdk.clone();
+            }
+            p.set(i, j, acc);
+        }
+    }
+    let mut c = Mat::zeros(n);
+    for i in 0..n {
+        for j in i..n {
+            // Ṁ_ij = Σ_k ∂_k M_ij q̇_k
+            let mut md = Sym::zero();
+            for (k, qdk) in qd.iter().enumerate() {
+                md = md + dm[k].get(i, j).clone() * qdk.clone();
+            }
+            let a = p.get(i, j).clone() - p.get(j, i).clone();
+            c.set(i, j, half.clone() * (md.clone() + a.clone()));
+            c.set(j, i, half.clone() * (md - a));
+        }
+    }
+    c
 }
 
 /// Every output as symbolic values of one graph, before they become roots.

@@ -7,6 +7,11 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Most `let`s in one block of generated code (see [`FnEmitter::chunked`]).
 const CHUNK: usize = 128;
 
+/// How many of the most recently readied nodes the scheduler compares (see
+/// [`FnEmitter::schedule`]); bounds its cost to `O(nodes · WINDOW)`. 8 to 100 000 gave
+/// the same times within 1.5 % on the Panda.
+const WINDOW: usize = 64;
+
 use crate::sym::{Graph, Id, Leaf, Node};
 
 /// Names of the inputs of generated functions.
@@ -66,7 +71,9 @@ impl<'a> FnEmitter<'a> {
     /// (`q`, `qd`, `qdd`); those the roots do not use are consumed with `let _ = …;` so
     /// the function compiles without warnings.
     pub fn emit(&self, roots: &[Id], args: &[&str]) -> (TokenStream, Vec<TokenStream>) {
-        let live = self.schedule(roots);
+        let topo = self.graph.live(roots);
+        let fusion = self.fusion(&topo, roots);
+        let live = self.schedule(&topo, roots, &fusion);
         let live_leaves: BTreeSet<Leaf> = live
             .iter()
             .filter_map(|&id| self.graph.as_leaf(id))
@@ -74,7 +81,6 @@ impl<'a> FnEmitter<'a> {
         let mut used_args: BTreeSet<&str> = BTreeSet::new();
         let mut stmts = TokenStream::new();
         let mut interior: Vec<(Id, TokenStream)> = Vec::new();
-        let fusion = self.fusion(&live, roots);
         for &id in &live {
             match *self.graph.node(id) {
                 Node::Const(_) => {}
@@ -146,38 +152,80 @@ impl<'a> FnEmitter<'a> {
         (stmts, vals)
     }
 
-    /// The live nodes in the order they are emitted: depth-first from each root in turn,
-    /// operands before the node (a post-order), so a value is computed close to its first
-    /// use instead of in graph-creation order, where the forward pass's values stay live
-    /// across the whole backward pass. Leaves come first. Deterministic: it depends only
-    /// on the graph and the roots.
-    fn schedule(&self, roots: &[Id]) -> Vec<Id> {
-        let live = self.graph.live(roots);
-        let mut order: Vec<Id> = live
+    /// The live nodes in the order they are emitted: the leaves, then the interior nodes
+    /// by greedy top-down list scheduling for register pressure. Among the nodes whose
+    /// operands are all computed (the last [`WINDOW`] made ready), take the one that ends
+    /// the most live ranges (operands at their last use); ties go to the most recently
+    /// readied, which keeps a depth-first locality: a value is computed close to its
+    /// uses. A product fused into an `fma` is not a node of its own here; its operands
+    /// are the fused node's. Against a plain depth-first order from the roots this
+    /// removed 10–15 % of the stack traffic: Panda9 M 175 → 166 ns, τ 235 → 226 ns
+    /// (docs/performance.md). Deterministic: it depends only on the graph, the roots and
+    /// the fusion, all ordered by node id.
+    fn schedule(&self, topo: &[Id], roots: &[Id], fusion: &Fusion) -> Vec<Id> {
+        let mut order: Vec<Id> = topo
             .iter()
             .copied()
             .filter(|&id| matches!(self.graph.node(id), Node::Leaf(_)))
             .collect();
-        let mut seen: BTreeSet<Id> = order.iter().copied().collect();
-        for &root in roots {
-            // iterative post-order: (node, children pushed?)
-            let mut stack = vec![(root, false)];
-            while let Some((id, expanded)) = stack.pop() {
-                if seen.contains(&id) {
-                    continue;
+        let is_unit = |id: Id| {
+            !matches!(self.graph.node(id), Node::Leaf(_) | Node::Const(_))
+                && !fusion.absorbed.contains(&id)
+        };
+        let units: Vec<Id> = topo.iter().copied().filter(|&id| is_unit(id)).collect();
+        // per node index: interior operands, remaining uses, consumers, operands pending
+        let size = topo.last().map_or(0, |id| id.index() + 1);
+        let mut ops: Vec<Vec<Id>> = vec![Vec::new(); size];
+        let mut uses = vec![0usize; size];
+        let mut consumers: Vec<Vec<Id>> = vec![Vec::new(); size];
+        let mut unmet = vec![0usize; size];
+        for &u in &units {
+            let mut o: Vec<Id> = fusion
+                .operands(self.graph, u)
+                .into_iter()
+                .filter(|&c| is_unit(c))
+                .collect();
+            o.sort();
+            o.dedup();
+            for &c in &o {
+                uses[c.index()] += 1;
+                consumers[c.index()].push(u);
+            }
+            unmet[u.index()] = o.len();
+            ops[u.index()] = o;
+        }
+        for r in roots {
+            uses[r.index()] = usize::MAX / 2; // a root stays live to the end
+        }
+        let mut ready: Vec<Id> = units
+            .iter()
+            .rev() // the first created at the end: taken first on ties
+            .copied()
+            .filter(|u| unmet[u.index()] == 0)
+            .collect();
+        while !ready.is_empty() {
+            let lo = ready.len().saturating_sub(WINDOW);
+            let mut best = ready.len() - 1;
+            let mut best_kills = 0;
+            for k in (lo..ready.len()).rev() {
+                let kills = ops[ready[k].index()]
+                    .iter()
+                    .filter(|c| uses[c.index()] == 1)
+                    .count();
+                if kills > best_kills {
+                    best_kills = kills;
+                    best = k;
                 }
-                if expanded {
-                    seen.insert(id);
-                    order.push(id);
-                    continue;
-                }
-                stack.push((id, true));
-                let children: Vec<Id> = self.graph.node(id).children().collect();
-                // push in reverse so the first operand is computed first
-                for c in children.into_iter().rev() {
-                    if !seen.contains(&c) {
-                        stack.push((c, false));
-                    }
+            }
+            let u = ready.remove(best);
+            order.push(u);
+            for c in &ops[u.index()] {
+                uses[c.index()] -= 1;
+            }
+            for &w in &consumers[u.index()] {
+                unmet[w.index()] -= 1;
+                if unmet[w.index()] == 0 {
+                    ready.push(w);
                 }
             }
         }
