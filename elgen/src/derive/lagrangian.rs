@@ -421,7 +421,7 @@ pub fn derive_lagrangian(model: &Model) -> Result<SymbolicDynamics, ModelError> 
     }
 
     // Coriolis and the rest
-    let c = coriolis_from_mass_matrix(&m, &qd);
+    let c = coriolis_from_mass_matrix(&ctx, &m, &qd);
     let cqd: Vec<Sym> = (0..n)
         .map(|i| {
             let mut s = Sym::Const(0.0);

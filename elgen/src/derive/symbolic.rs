@@ -6,7 +6,7 @@
 //! inertias) exist once, which is what the combined entry point `terms()` of generated
 //! code exploits; each output's own cost is the operation count of its live subgraph.
 
-use super::{crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::sym::{Graph, Id, Leaf, OpCount, Sym, SymContext};
@@ -159,7 +159,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let params: Vec<Sym> = (0..model.parameters.len()).map(|i| ctx.param(i)).collect();
 
     let m = crba(model, &params, &q);
-    let c = coriolis_from_mass_matrix(&m, &qd);
+    let c = coriolis_from_mass_matrix(&ctx, &m, &qd);
     let outputs = Outputs {
         coriolis_times_qd: rnea(model, &params, &q, Some(&qd), None, [0.0; 3]),
         gravity: rnea(model, &params, &q, None, None, model.gravity),
@@ -188,11 +188,13 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
 /// The Christoffel sum `C_ij = ½ Σ_k (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k` is regrouped
 /// as `C = ½ (Ṁ + P − Pᵀ)` with `P_ij = Σ_k ∂_j M_ik q̇_k`: each `∂M/∂q_j` is consumed
 /// by column `j` of `P` right where it is computed, instead of by three sums scattered
-/// over the matrix, which keeps far fewer values alive (Panda9 C: 1 012 → 866 ns,
-/// docs/performance.md). `Ṁ − 2C = Pᵀ − P` is skew-symmetric by construction. The
-/// numeric reference ([`super::christoffel`]) keeps the textbook sum, so the tests
-/// compare two groupings.
-pub(crate) fn coriolis_from_mass_matrix(m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
+/// over the matrix, which keeps far fewer values alive (Panda9 C: 1 017 → 885 ns,
+/// docs/performance.md); `Ṁ − 2C = Pᵀ − P` is skew-symmetric by construction. Small
+/// systems have little to keep alive and the regrouping costs operations there (the
+/// two-link arm: 14 instead of 10), so both forms are built and the one with fewer
+/// operations is kept (ties: the regrouped one). The numeric reference
+/// ([`super::christoffel`]) keeps the textbook sum, so the tests compare two groupings.
+pub(crate) fn coriolis_from_mass_matrix(ctx: &SymContext, m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
     let n = qd.len();
     let dm: Vec<Mat<Sym>> = (0..n)
         .map(|k| {
@@ -232,7 +234,16 @@ pub(crate) fn coriolis_from_mass_matrix(m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
             c.set(j, i, half.clone() * (md - a));
         }
     }
-    c
+    let textbook = christoffel(&dm, qd);
+    let ops = |x: &Mat<Sym>| {
+        let roots = ctx.ids(x.entries());
+        ctx.graph().op_count(&roots).total()
+    };
+    if ops(&textbook) < ops(&c) {
+        textbook
+    } else {
+        c
+    }
 }
 
 /// Every output as symbolic values of one graph, before they become roots.
