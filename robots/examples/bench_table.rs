@@ -1,6 +1,7 @@
 //! The benchmark summary: generated code against the numeric reference (same process),
 //! against Pinocchio (`bench/results/pinocchio.json`, if present) and against the CasADi
-//! code-generation peer (operation counts and published timings).
+//! code-generation peer (operation counts and published timings; and as measured on this
+//! machine by `bench/casadi/run.sh`, `bench/results/casadi.json`, if present).
 //!
 //! ```text
 //! cargo run --release -p elgen-robots --example bench_table
@@ -397,5 +398,54 @@ fn main() {
             if ns / g >= 1.0 { "yes" } else { "**no**" },
             if ns / g >= 1.5 { "yes" } else { "**no**" }
         );
+    }
+
+    // the same peer measured on this machine by bench/casadi/run.sh
+    let cas_path =
+        std::path::Path::new(elgen_robots::ROBOTS_DIR).join("../bench/results/casadi.json");
+    match std::fs::read_to_string(&cas_path)
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+    {
+        Some(cas) => {
+            println!(
+                "\n## Against the CasADi peer measured here (CasADi {}, {}; {})\n",
+                cas["casadi_version"].as_str().unwrap_or("?"),
+                cas_path.display(),
+                cas["date"].as_str().unwrap_or("?"),
+            );
+            println!("| model | output | CasADi ops | our ops | CasADi (ns) | ours (ns) | speed-up | ≥ 1× | ≥ 1.5× |");
+            println!("|---|---|---|---|---|---|---|---|---|");
+            let keys = [
+                ("mass_matrix", "M"),
+                ("inverse_dynamics", "tau"),
+                ("coriolis_matrix", "C"),
+                ("gravity", "G"),
+            ];
+            for m in &all {
+                for (f, k) in keys {
+                    let entry = &cas["models"][m.name];
+                    let (Some(ns), Some(ops)) = (
+                        entry[format!("{k}_ns")].as_f64(),
+                        entry[format!("{k}_ops")].as_u64(),
+                    ) else {
+                        continue;
+                    };
+                    let g = m.gen[f].0;
+                    println!(
+                        "| {} | {f} | {ops} | {} | {ns:.0} | {g:.0} | {:.2}× | {} | {} |",
+                        m.name,
+                        m.ops[f],
+                        ns / g,
+                        if ns / g >= 1.0 { "yes" } else { "**no**" },
+                        if ns / g >= 1.5 { "yes" } else { "**no**" }
+                    );
+                }
+            }
+        }
+        None => println!(
+            "\n(no {}: run bench/casadi/run.sh for the peer measured on this machine)",
+            cas_path.display()
+        ),
     }
 }
