@@ -7,6 +7,14 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Most `let`s in one block of generated code (see [`FnEmitter::chunked`]).
 const CHUNK: usize = 128;
 
+/// Lanes of [`elgen_runtime::math::sin_cos4`] (one call for up to four joint angles).
+const SIN_COS_LANES: usize = 4;
+
+/// Fewest angles worth one `sin_cos4` call: it costs about as much as two scalar
+/// `sin_cos` calls (27 vs 25 ns native, 35 vs 27 ns default flags), so one or two angles
+/// stay scalar.
+const SIN_COS_BATCH_MIN: usize = 3;
+
 /// How many of the most recently readied nodes the scheduler compares (see
 /// [`FnEmitter::schedule`]); bounds its cost to `O(nodes · WINDOW)`. 8 to 100 000 gave
 /// the same times within 1.5 % on the Panda.
@@ -81,6 +89,46 @@ impl<'a> FnEmitter<'a> {
         let mut used_args: BTreeSet<&str> = BTreeSet::new();
         let mut stmts = TokenStream::new();
         let mut interior: Vec<(Id, TokenStream)> = Vec::new();
+        // sin/cos of the angles: groups of four (three or four live) in SIMD lanes, the
+        // remaining one or two by `sin_cos` / `sin` / `cos` below
+        let angles: Vec<u32> = live_leaves
+            .iter()
+            .filter_map(|l| match *l {
+                Leaf::SinQ(i) => Some(i),
+                Leaf::CosQ(i) if !live_leaves.contains(&Leaf::SinQ(i)) => Some(i),
+                _ => None,
+            })
+            .collect::<BTreeSet<u32>>()
+            .into_iter()
+            .collect();
+        let mut batched: BTreeSet<u32> = BTreeSet::new();
+        for group in angles.chunks(SIN_COS_LANES) {
+            if group.len() < SIN_COS_BATCH_MIN {
+                continue;
+            }
+            used_args.insert("q");
+            let lane = |k: usize, f: fn(u32) -> Leaf| match group.get(k) {
+                Some(&i) if live_leaves.contains(&f(i)) => {
+                    let x = leaf_ident(f(i));
+                    quote!(#x)
+                }
+                _ => quote!(_),
+            };
+            let sins = (0..SIN_COS_LANES).map(|k| lane(k, Leaf::SinQ));
+            let coss = (0..SIN_COS_LANES).map(|k| lane(k, Leaf::CosQ));
+            let args = (0..SIN_COS_LANES).map(|k| match group.get(k) {
+                Some(&i) => {
+                    let iu = Literal::usize_unsuffixed(i as usize);
+                    quote!(q[#iu])
+                }
+                None => quote!(0.0),
+            });
+            let rt = &self.inputs.runtime;
+            stmts.extend(quote!(
+                let ([#(#sins),*], [#(#coss),*]) = #rt::math::sin_cos4([#(#args),*]);
+            ));
+            batched.extend(group.iter().copied());
+        }
         for &id in &live {
             match *self.graph.node(id) {
                 Node::Const(_) => {}
@@ -107,6 +155,7 @@ impl<'a> FnEmitter<'a> {
                             let base = &self.params_base;
                             stmts.extend(quote!(let #name = #base.#field;));
                         }
+                        Leaf::SinQ(i) | Leaf::CosQ(i) if batched.contains(&i) => {}
                         Leaf::SinQ(i) => {
                             used_args.insert("q");
                             let both = live_leaves.contains(&Leaf::CosQ(i));
