@@ -19,13 +19,18 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// to 10⁷; no joint angle comes near.
 pub const SIN_COS4_LIMIT: f64 = 1e6;
 
-/// Sines and cosines of four angles at once, in SIMD lanes (`wide::f64x4::sin_cos`: a
-/// three-part Cody–Waite reduction by π/2 and minimax polynomials, after Agner Fog's
-/// vector class library): within one ulp (absolute) of `f64::sin`/`f64::cos` for
-/// |x| ≤ [`SIN_COS4_LIMIT`], lanes beyond it or not finite are computed by [`sin_cos`].
-/// Generated dynamics call it for groups of three or four joint angles, where it is
-/// faster than as many [`sin_cos`] calls (four angles: 27 ns against 44 ns with
-/// `target-cpu=native`, 35 ns against 50 ns with default flags, docs/performance.md).
+/// Sines and cosines of four angles at once. When the build targets AVX
+/// (`-C target-cpu=native` on such a machine, or `-C target-feature=+avx`) they are
+/// computed in SIMD lanes (`wide::f64x4::sin_cos`: a three-part Cody–Waite reduction by π/2
+/// and minimax polynomials, after Agner Fog's vector class library), within one ulp
+/// (absolute) of `f64::sin`/`f64::cos` for |x| < [`SIN_COS4_LIMIT`]; lanes beyond it or
+/// not finite are computed by [`sin_cos`]. With SSE2 alone (Rust's default for x86-64) the
+/// vector rounding is emulated and four [`sin_cos`] calls are faster, so that is what this
+/// function does there (results identical to [`sin_cos`]).
+///
+/// Generated dynamics call it for groups of three or four joint angles (four angles:
+/// 27 ns against 44 ns for four [`sin_cos`] with `target-cpu=native`; the generated
+/// functions 4–19 % faster, docs/performance.md).
 ///
 /// ```
 /// let ([s0, s1, s2, s3], [c0, c1, c2, c3]) = elgen_runtime::math::sin_cos4([0.5, -2.0, 3.0, 1e300]);
@@ -33,8 +38,22 @@ pub const SIN_COS4_LIMIT: f64 = 1e6;
 ///     assert!((s - x.sin()).abs() <= f64::EPSILON && (c - x.cos()).abs() <= f64::EPSILON);
 /// }
 /// ```
-#[inline]
+#[inline(always)]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    #[cfg(target_feature = "avx")]
+    {
+        sin_cos4_lanes(x)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        sin_cos4_scalar(x)
+    }
+}
+
+/// The SIMD path of [`sin_cos4`] (compiled, and tested, whatever the target features).
+#[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
+#[inline(always)]
+fn sin_cos4_lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     use wide::{f64x4, CmpLt};
     let v = f64x4::new(x);
     // `!(|x| < LIMIT)` also catches NaN
@@ -45,17 +64,13 @@ pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     (s.to_array(), c.to_array())
 }
 
-/// [`sin_cos4`] for arguments it does not reduce in lanes (kept out of line: generated
-/// code inlines `sin_cos4`, and this path is never taken for joint angles).
-#[cold]
-#[inline(never)]
+/// Four [`sin_cos`] calls: [`sin_cos4`] without AVX, and its fallback for arguments the
+/// lanes do not reduce (out of line there: never taken for joint angles).
+#[cfg_attr(target_feature = "avx", cold, inline(never))]
+#[cfg_attr(not(target_feature = "avx"), inline(always))]
 fn sin_cos4_scalar(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    let mut s = [0.0; 4];
-    let mut c = [0.0; 4];
-    for i in 0..4 {
-        (s[i], c[i]) = sin_cos(x[i]);
-    }
-    (s, c)
+    let [(s0, c0), (s1, c1), (s2, c2), (s3, c3)] = x.map(sin_cos);
+    ([s0, s1, s2, s3], [c0, c1, c2, c3])
 }
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
@@ -93,13 +108,24 @@ mod tests {
         assert!(s.is_nan() && c.is_nan());
     }
 
-    /// The SIMD lanes agree with `f64::sin`/`f64::cos` to one ulp (absolute): a dense grid
-    /// over ±3 400 rad (every joint angle and far beyond), random angles up to 10⁷, and
-    /// the lanes that fall back (beyond the limit, ±∞, NaN) in every lane position.
+    /// The SIMD lanes (tested whether or not this build uses them) and `sin_cos4` agree
+    /// with `f64::sin`/`f64::cos` to one ulp (absolute): a dense grid over ±3 400 rad
+    /// (every joint angle and far beyond), random angles up to 10⁷, and the lanes that
+    /// fall back (beyond the limit, ±∞, NaN) in every lane position.
     #[test]
     fn sin_cos4_agrees_with_std_to_an_ulp() {
         let check = |xs: [f64; 4]| {
-            let (s, c) = super::sin_cos4(xs);
+            let (s, c) = super::sin_cos4_lanes(xs);
+            assert_eq!(super::sin_cos4(xs).0.map(f64::to_bits), {
+                #[cfg(target_feature = "avx")]
+                {
+                    s.map(f64::to_bits)
+                }
+                #[cfg(not(target_feature = "avx"))]
+                {
+                    super::sin_cos4_scalar(xs).0.map(f64::to_bits)
+                }
+            });
             for i in 0..4 {
                 let x = xs[i];
                 if x.is_finite() {
