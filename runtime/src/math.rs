@@ -73,6 +73,47 @@ fn sin_cos4_scalar(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     ([s0, s1, s2, s3], [c0, c1, c2, c3])
 }
 
+/// [`sin_cos4`] for two angles (`wide::f64x2` lanes with AVX, two [`sin_cos`] calls
+/// otherwise).
+///
+/// ```
+/// let ([s0, s1], [c0, c1]) = elgen_runtime::math::sin_cos2([0.5, f64::NAN]);
+/// assert!((s0 - 0.5f64.sin()).abs() <= f64::EPSILON && (c0 - 0.5f64.cos()).abs() <= f64::EPSILON);
+/// assert!(s1.is_nan() && c1.is_nan());
+/// ```
+#[inline(always)]
+pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    #[cfg(target_feature = "avx")]
+    {
+        sin_cos2_lanes(x)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        sin_cos2_scalar(x)
+    }
+}
+
+/// The SIMD path of [`sin_cos2`] (compiled, and tested, whatever the target features).
+#[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
+#[inline(always)]
+fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    use wide::{f64x2, CmpLt};
+    let v = f64x2::new(x);
+    if !v.abs().cmp_lt(f64x2::splat(SIN_COS4_LIMIT)).all() {
+        return sin_cos2_scalar(x);
+    }
+    let (s, c) = v.sin_cos();
+    (s.to_array(), c.to_array())
+}
+
+/// Two [`sin_cos`] calls (see [`sin_cos4_scalar`]).
+#[cfg_attr(target_feature = "avx", cold, inline(never))]
+#[cfg_attr(not(target_feature = "avx"), inline(always))]
+fn sin_cos2_scalar(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    let [(s0, c0), (s1, c1)] = x.map(sin_cos);
+    ([s0, s1], [c0, c1])
+}
+
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
 /// with FMA (`-C target-cpu=native` on such a machine, or `-C target-feature=+fma`),
 /// otherwise the product and the sum (two roundings), exactly what generated code

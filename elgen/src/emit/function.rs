@@ -7,13 +7,9 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Most `let`s in one block of generated code (see [`FnEmitter::chunked`]).
 const CHUNK: usize = 128;
 
-/// Lanes of [`elgen_runtime::math::sin_cos4`] (one call for up to four joint angles).
+/// Lanes of `elgen_runtime::math::sin_cos4` (one call for up to four joint angles).
 const SIN_COS_LANES: usize = 4;
 
-/// Fewest angles worth one `sin_cos4` call: it costs about as much as two scalar
-/// `sin_cos` calls (27 vs 25 ns native, 35 vs 27 ns default flags), so one or two angles
-/// stay scalar.
-const SIN_COS_BATCH_MIN: usize = 3;
 
 /// How many of the most recently readied nodes the scheduler compares (see
 /// [`FnEmitter::schedule`]); bounds its cost to `O(nodes · WINDOW)`. 8 to 100 000 gave
@@ -89,8 +85,9 @@ impl<'a> FnEmitter<'a> {
         let mut used_args: BTreeSet<&str> = BTreeSet::new();
         let mut stmts = TokenStream::new();
         let mut interior: Vec<(Id, TokenStream)> = Vec::new();
-        // sin/cos of the angles: groups of four (three or four live) in SIMD lanes, the
-        // remaining one or two by `sin_cos` / `sin` / `cos` below
+        // sin/cos of the angles in SIMD lanes (`math::sin_cos4` per group of four, a
+        // remainder of two or three by `sin_cos2` / `sin_cos4`, docs/performance.md); a last
+        // single angle beside them by `sin_cos` / `sin` / `cos` below
         let angles: Vec<u32> = live_leaves
             .iter()
             .filter_map(|l| match *l {
@@ -103,9 +100,17 @@ impl<'a> FnEmitter<'a> {
             .collect();
         let mut batched: BTreeSet<u32> = BTreeSet::new();
         for group in angles.chunks(SIN_COS_LANES) {
-            if group.len() < SIN_COS_BATCH_MIN {
+            // a last single angle beside a group of four: one scalar call, which overlaps
+            // with the lanes (UR5 2–3 % faster than a padded pair); alone: a padded pair,
+            // branch-free (the two-link M 21 → 16 ns)
+            if group.len() == 1 && angles.len() > 1 {
                 continue;
             }
+            let (lanes, func) = if group.len() <= 2 {
+                (2, quote!(sin_cos2))
+            } else {
+                (SIN_COS_LANES, quote!(sin_cos4))
+            };
             used_args.insert("q");
             let lane = |k: usize, f: fn(u32) -> Leaf| match group.get(k) {
                 Some(&i) if live_leaves.contains(&f(i)) => {
@@ -114,9 +119,9 @@ impl<'a> FnEmitter<'a> {
                 }
                 _ => quote!(_),
             };
-            let sins = (0..SIN_COS_LANES).map(|k| lane(k, Leaf::SinQ));
-            let coss = (0..SIN_COS_LANES).map(|k| lane(k, Leaf::CosQ));
-            let args = (0..SIN_COS_LANES).map(|k| match group.get(k) {
+            let sins = (0..lanes).map(|k| lane(k, Leaf::SinQ));
+            let coss = (0..lanes).map(|k| lane(k, Leaf::CosQ));
+            let args = (0..lanes).map(|k| match group.get(k) {
                 Some(&i) => {
                     let iu = Literal::usize_unsuffixed(i as usize);
                     quote!(q[#iu])
@@ -125,7 +130,7 @@ impl<'a> FnEmitter<'a> {
             });
             let rt = &self.inputs.runtime;
             stmts.extend(quote!(
-                let ([#(#sins),*], [#(#coss),*]) = #rt::math::sin_cos4([#(#args),*]);
+                let ([#(#sins),*], [#(#coss),*]) = #rt::math::#func([#(#args),*]);
             ));
             batched.extend(group.iter().copied());
         }
