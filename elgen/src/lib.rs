@@ -6,7 +6,7 @@
 //! - [`sym`]: hash-consed expression graph with simplification, differentiation,
 //!   evaluation and operation counts.
 //! - [`model`]: the multibody tree (from URDF via urdf-rs).
-//! - [`derive`]: rigid-body algorithms (forward kinematics, RNEA, CRBA, Christoffel C,
+//! - [`derive`](mod@derive): rigid-body algorithms (forward kinematics, RNEA, CRBA, Christoffel C,
 //!   energies) written once over [`scalar::Scalar`], so they yield numbers (`f64`),
 //!   exact derivatives ([`scalar::Dual`]) or expression graphs ([`sym::Sym`]); for
 //!   systems given by their Lagrangian, [`derive::lagrangian`].
