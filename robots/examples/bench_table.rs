@@ -14,64 +14,20 @@
 
 #[path = "../benches/common/mod.rs"]
 mod common;
+#[path = "../benches/common/timer.rs"]
+mod timer;
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
 
 use elgen::derive::numeric::Numeric;
 use elgen::derive::symbolic::{derive_all, Output};
 use elgen_robots::{Panda7, Panda9, TwoLink, Ur5};
 use elgen_runtime::Dynamics;
 
-const BATCHES: usize = 31;
-const BATCH: Duration = Duration::from_millis(2);
-
-/// CPU time of this thread [ns] (`CLOCK_THREAD_CPUTIME_ID`, as the Pinocchio harness):
-/// time the thread is descheduled — most of the noise on a shared 2-core machine — is
-/// not counted.
-fn thread_cpu_ns() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant Linux knows.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
-    ts.tv_sec as f64 * 1e9 + ts.tv_nsec as f64
-}
-
 /// Median (thread CPU time) and minimum (wall clock) ns per call of `f(state index)`.
-fn time(mut f: impl FnMut(usize)) -> (f64, f64) {
-    let n = common::STATES;
-    // calibrate: calls per batch
-    let mut calls = 1usize;
-    loop {
-        let t = Instant::now();
-        for i in 0..calls {
-            f(i % n);
-        }
-        if t.elapsed() >= BATCH / 4 || calls >= 1 << 24 {
-            let per = t.elapsed().as_secs_f64() / calls as f64;
-            calls = ((BATCH.as_secs_f64() / per) as usize).max(1);
-            break;
-        }
-        calls *= 2;
-    }
-    let mut cpu = Vec::with_capacity(BATCHES);
-    let mut wall = Vec::with_capacity(BATCHES);
-    for _ in 0..BATCHES {
-        let c = thread_cpu_ns();
-        let t = Instant::now();
-        for i in 0..calls {
-            f(i % n);
-        }
-        wall.push(t.elapsed().as_secs_f64() * 1e9 / calls as f64);
-        cpu.push((thread_cpu_ns() - c) / calls as f64);
-    }
-    cpu.sort_by(|a, b| a.total_cmp(b));
-    wall.sort_by(|a, b| a.total_cmp(b));
-    (cpu[BATCHES / 2], wall[0])
+fn time(f: impl FnMut(usize)) -> (f64, f64) {
+    timer::time(common::STATES, f)
 }
 
 /// Timings of one model: function name → (generated, reference) median/min ns.
@@ -303,7 +259,7 @@ fn main() {
         measure::<7, _>("panda7", Panda7::default(), 4),
     ];
 
-    println!("## Generated vs numeric reference (ns per call: median CPU time of {BATCHES} batches; min wall time)\n");
+    println!("## Generated vs numeric reference (ns per call: median CPU time of {} batches; min wall time)\n", timer::BATCHES);
     println!(
         "| model | function | generated | (min wall) | reference | (min wall) | speed-up | ops |"
     );

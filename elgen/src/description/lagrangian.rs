@@ -40,7 +40,6 @@
 //! `M`, `G` and barriers, not in the placements themselves — `x(frame)`, `y(…)`, `z(…)`,
 //! `dist(…, …)` of the bodies and frames. A number can be written as a TOML number.
 
-
 use serde::Deserialize;
 
 use super::{desc_err, Description, LoadInfo};

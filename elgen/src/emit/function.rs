@@ -10,7 +10,6 @@ const CHUNK: usize = 128;
 /// Lanes of `elgen_runtime::math::sin_cos4` (one call for up to four joint angles).
 const SIN_COS_LANES: usize = 4;
 
-
 /// How many of the most recently readied nodes the scheduler compares (see
 /// [`FnEmitter::schedule`]); bounds its cost to `O(nodes · WINDOW)`. 8 to 100 000 gave
 /// the same times within 1.5 % on the Panda.
