@@ -199,4 +199,31 @@ mod tests {
             }
         }
     }
+
+    /// The same for the two-lane `sin_cos2` (its lanes and the function itself).
+    #[test]
+    fn sin_cos2_agrees_with_std_to_an_ulp() {
+        let check = |xs: [f64; 2]| {
+            let (s, c) = super::sin_cos2_lanes(xs);
+            let (s2, c2) = super::sin_cos2(xs);
+            for i in 0..2 {
+                let x = xs[i];
+                if x.is_finite() {
+                    for (si, ci) in [(s[i], c[i]), (s2[i], c2[i])] {
+                        assert!((si - x.sin()).abs() <= f64::EPSILON, "sin {x}: {si}");
+                        assert!((ci - x.cos()).abs() <= f64::EPSILON, "cos {x}: {ci}");
+                    }
+                } else {
+                    assert!(s[i].is_nan() && c[i].is_nan() && s2[i].is_nan() && c2[i].is_nan());
+                }
+            }
+        };
+        for i in (-2_000_000..=2_000_000).step_by(2) {
+            check([i as f64 * 1.7e-3, (i + 1) as f64 * 1.7e-3]);
+        }
+        for odd in [f64::INFINITY, f64::NAN, 3e6, -1e300] {
+            check([odd, 0.7]);
+            check([-0.7, odd]);
+        }
+    }
 }
