@@ -45,50 +45,15 @@ elif [[ $# -gt 0 ]]; then
   exit 2
 fi
 
-log() { echo "[casadi-bench] $*" >&2; }
-
-apt_install() {  # last resort on a bare machine (CI-like machines run as root)
-  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
-    log "installing Debian packages: $*"
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
-  else
-    log "missing $*; install it and rerun"
-    exit 1
-  fi
-}
+BENCH_TAG=casadi-bench
+# shellcheck source=../common.sh
+source "$BENCH/common.sh"
 
 # --- 1. virtualenv with Pinocchio and CasADi ---------------------------------------------
-command -v "$PY" >/dev/null || apt_install python3 python3-venv
-if [[ ! -x "$VENV/bin/python" ]]; then
-  log "creating $VENV"
-  if ! "$PY" -m venv "$VENV"; then
-    rm -rf "$VENV"
-    apt_install python3-venv
-    "$PY" -m venv "$VENV"
-  fi
-fi
-# Own stamp (bench/pinocchio/run.sh keeps its own): the venv is shared.
-STAMP="$VENV/.elgen-bench-casadi-requirements"
-if [[ "$(cat "$STAMP" 2>/dev/null || true)" != "${REQS[*]}" ]]; then
-  log "pip install ${REQS[*]}"
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q "${REQS[@]}"
-  echo "${REQS[*]}" >"$STAMP"
-fi
-
-PLATLIB=$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["platlib"])')
-PREFIX="$PLATLIB/cmeel.prefix"
-find_one() {  # find_one DIR PATTERN-for-find -> first match, or exit
-  local hit
-  hit=$(find "$1" -path "$2" -print -quit 2>/dev/null || true)
-  [[ -n "$hit" ]] || { log "not found under $1: $2"; exit 1; }
-  echo "$hit"
-}
-PIN_CONFIG=$(find_one "$PREFIX/include" '*/pinocchio/config.hpp')
-PIN_INC=$(dirname "$(dirname "$PIN_CONFIG")")
-EIGEN_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/Eigen/Core')")")
+# (own stamp: bench/pinocchio/run.sh keeps its own; the venv is shared)
+setup_venv .elgen-bench-casadi-requirements "${REQS[@]}"
+pinocchio_headers "$PIN_VERSION"
 BOOST_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/boost/version.hpp')")")
-HDR_VERSION=$(sed -n 's/^# *define PINOCCHIO_VERSION "\(.*\)"/\1/p' "$PIN_CONFIG")
-[[ "$HDR_VERSION" == "$PIN_VERSION" ]] || { log "headers say Pinocchio $HDR_VERSION, expected $PIN_VERSION"; exit 1; }
 [[ -f "$PIN_INC/pinocchio/autodiff/casadi.hpp" ]] || { log "no pinocchio/autodiff/casadi.hpp in $PIN_INC"; exit 1; }
 CASADI_DIR="$PLATLIB/casadi"
 CASADI_INC="$CASADI_DIR/include"
@@ -140,25 +105,9 @@ EOF
 # --- 3. build and run the generator ------------------------------------------------------
 command -v "$CXX" >/dev/null || apt_install g++
 command -v "$CC" >/dev/null || apt_install gcc
-CPU=$(sed -n 's/^model name[[:space:]]*: *//p' /proc/cpuinfo | head -n1)
-build() {  # build OUT "INPUT FILES" CMD... : rebuild only when an input, the command or the CPU changed
-  local out=$1 inputs=$2; shift 2
-  local key
-  # shellcheck disable=SC2086
-  key="$(cat $inputs | sha256sum | cut -c1-16) $* | $("$1" --version | head -n1) | $CPU"
-  if [[ ! -e "$out" || "$(cat "$out.key" 2>/dev/null || true)" != "$key" ]]; then
-    log "building $(basename "$out")"
-    local t0; t0=$(date +%s)
-    "$@"
-    echo "$key" >"$out.key"
-    log "built $(basename "$out") in $(($(date +%s) - t0)) s"
-  fi
-}
 # The same Boost definitions as bench/pinocchio/run.sh (Pinocchio's CMake config). gen's own
 # speed is not measured (it runs for well under a second), so -O1 keeps its compile short.
-DEFS=(-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30
-  -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12
-  -D_GLIBCXX_USE_CXX11_ABI=$CXX11_ABI)
+DEFS=("${BOOST_DEFS[@]}" -D_GLIBCXX_USE_CXX11_ABI=$CXX11_ABI)
 build "$BUILD/gen_bin" "$HERE/gen.cpp" "$CXX" -std=c++17 -O1 "${DEFS[@]}" -isystem "$CASADI_INC" \
   -isystem "$PIN_INC" -isystem "$EIGEN_INC" -isystem "$BOOST_INC" "$HERE/gen.cpp" -o "$BUILD/gen_bin" \
   -L"$CASADI_DIR" -lcasadi -Wl,-rpath,"$CASADI_DIR"
@@ -175,27 +124,7 @@ build "$BUILD/harness" "$HERE/harness.c $BUILD/gen/ur5.h $BUILD/gen/panda9.h $BU
   "$CC" -std=gnu11 "${CFLAGS[@]}" -Wall -I"$BUILD/gen" "$HERE/harness.c" "$BUILD/ur5.o" "$BUILD/panda9.o" \
   -o "$BUILD/harness" -lm
 
-# Fixture states as plain text (same format and script as bench/pinocchio/run.sh).
-"$VENV/bin/python" - "$ROOT/tests/fixtures/pinocchio" "$BUILD/states" <<'EOF'
-import json, sys, os
-src, dst = sys.argv[1], sys.argv[2]
-for name in ("ur5", "panda"):
-    d = json.load(open(os.path.join(src, name + ".json")))
-    n, states = d["nv"], d["states"]
-    assert d["nq"] == n, "harness expects nq == nv (no continuous joints)"
-    fmt = lambda xs: " ".join(repr(float(x)) for x in xs)
-    lines = [f"{n} {len(states)}"]
-    for s in states:
-        for key in ("q_angle", "qd", "qdd"):
-            assert len(s[key]) == n
-            lines.append(fmt(s[key]))
-        for key in ("M", "C"):
-            lines.append(fmt(x for row in s[key] for x in row))
-        lines.append(fmt(s["G"]))
-        lines.append(fmt(s["tau"]))
-    with open(os.path.join(dst, name + ".txt"), "w") as f:
-        f.write("\n".join(lines) + "\n")
-EOF
+fixture_states "$BUILD/states"
 
 # --- 5. run and report -------------------------------------------------------------------
 log "timing (batches=${CASADI_BENCH_BATCHES:-21}, batch_ms=${CASADI_BENCH_BATCH_MS:-30})"

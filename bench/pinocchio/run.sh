@@ -39,50 +39,15 @@ elif [[ $# -gt 0 ]]; then
   exit 2
 fi
 
-log() { echo "[pinocchio-bench] $*" >&2; }
-
-apt_install() {  # last resort on a bare machine (CI-like machines run as root)
-  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
-    log "installing Debian packages: $*"
-    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
-  else
-    log "missing $*; install it and rerun"
-    exit 1
-  fi
-}
+BENCH_TAG=pinocchio-bench
+# shellcheck source=../common.sh
+source "$BENCH/common.sh"
 
 # --- 1. virtualenv with Pinocchio --------------------------------------------------------
-command -v "$PY" >/dev/null || apt_install python3 python3-venv
-if [[ ! -x "$VENV/bin/python" ]]; then
-  log "creating $VENV"
-  if ! "$PY" -m venv "$VENV"; then
-    rm -rf "$VENV"
-    apt_install python3-venv
-    "$PY" -m venv "$VENV"
-  fi
-fi
-STAMP="$VENV/.elgen-bench-requirements"
-if [[ "$(cat "$STAMP" 2>/dev/null || true)" != "${REQS[*]}" ]]; then
-  log "pip install ${REQS[*]}"
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q "${REQS[@]}"
-  echo "${REQS[*]}" >"$STAMP"
-fi
-
-# Locate the cmeel prefix and its include/lib dirs from the installed files themselves.
-PREFIX=$("$VENV/bin/python" -c 'import os, sysconfig; print(os.path.join(sysconfig.get_paths()["platlib"], "cmeel.prefix"))')
-find_one() {  # find_one DIR PATTERN-for-find -> first match, or exit
-  local hit
-  hit=$(find "$1" -path "$2" -print -quit 2>/dev/null || true)
-  [[ -n "$hit" ]] || { log "not found under $1: $2"; exit 1; }
-  echo "$hit"
-}
-PIN_CONFIG=$(find_one "$PREFIX/include" '*/pinocchio/config.hpp')
-PIN_INC=$(dirname "$(dirname "$PIN_CONFIG")")
-EIGEN_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/Eigen/Core')")")
+setup_venv .elgen-bench-requirements "${REQS[@]}"
+pinocchio_headers "$PIN_VERSION"
 URDF_INC=$(dirname "$(dirname "$(find_one "$PREFIX/include" '*/urdf_model/model.h')")")
 PIN_LIB=$(dirname "$(find_one "$PREFIX" '*/libpinocchio_parsers.so')")
-HDR_VERSION=$(sed -n 's/^# *define PINOCCHIO_VERSION "\(.*\)"/\1/p' "$PIN_CONFIG")
-[[ "$HDR_VERSION" == "$PIN_VERSION" ]] || { log "headers say Pinocchio $HDR_VERSION, expected $PIN_VERSION"; exit 1; }
 
 # --- 2. build the harness ----------------------------------------------------------------
 command -v "$CXX" >/dev/null || apt_install g++
@@ -91,30 +56,15 @@ mkdir -p "$BUILD"
 # targets), without PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION: the algorithms are compiled
 # here from the headers with -O3 -march=native rather than taken from the wheel's
 # precompiled libpinocchio_default.so.
-DEFS=(-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30
-  -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12
-  -DPINOCCHIO_WITH_URDFDOM -DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3
+DEFS=("${BOOST_DEFS[@]}" -DPINOCCHIO_WITH_URDFDOM -DPINOCCHIO_URDFDOM_HEADERS_MAJOR_VERSION=3
   -DPINOCCHIO_URDFDOM_HEADERS_MINOR_VERSION=0 -DPINOCCHIO_URDFDOM_HEADERS_PATCH_VERSION=0)
 COMMON=("${DEFS[@]}" -isystem "$PIN_INC" -isystem "$EIGEN_INC" -isystem "$URDF_INC")
-CPU=$(sed -n 's/^model name[[:space:]]*: *//p' /proc/cpuinfo | head -n1)
-build() {  # build NAME CMD... : rebuild only when the source, the command or the CPU changed
-  local name=$1; shift
-  local key
-  key="$(sha256sum "$HERE/$name.cpp" | cut -c1-16) $* | $("$CXX" --version | head -n1) | $CPU"
-  if [[ ! -x "$BUILD/$name" || "$(cat "$BUILD/$name.key" 2>/dev/null || true)" != "$key" ]]; then
-    log "building $name"
-    local t0; t0=$(date +%s)
-    "$@"
-    echo "$key" >"$BUILD/$name.key"
-    log "built $name in $(($(date +%s) - t0)) s"
-  fi
-}
 # export_model calls the wheel's URDF parser, so it is compiled like the wheel (baseline
 # x86-64, no -march=native): see export_model.cpp for the ABI reason.
-build export_model "$CXX" -std=c++17 -O1 "${COMMON[@]}" "$HERE/export_model.cpp" -o "$BUILD/export_model" \
+build "$BUILD/export_model" "$HERE/export_model.cpp" "$CXX" -std=c++17 -O1 "${COMMON[@]}" "$HERE/export_model.cpp" -o "$BUILD/export_model" \
   -L"$PIN_LIB" -lpinocchio_parsers -lpinocchio_default -lboost_serialization -Wl,-rpath,"$PIN_LIB"
 # The harness: header-only Pinocchio algorithms, compiled here with -O3 -march=native.
-build harness "$CXX" -std=c++17 -O3 -march=native -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/harness" \
+build "$BUILD/harness" "$HERE/harness.cpp" "$CXX" -std=c++17 -O3 -march=native -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/harness" \
   -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
 
 mkdir -p "$BUILD/models"
@@ -123,27 +73,7 @@ mkdir -p "$BUILD/models"
 "$BUILD/export_model" "$ROOT/robots/panda.urdf" "$BUILD/models/panda.bin"
 
 # --- 3. fixture states as plain text -----------------------------------------------------
-mkdir -p "$BUILD/states"
-"$VENV/bin/python" - "$ROOT/tests/fixtures/pinocchio" "$BUILD/states" <<'EOF'
-import json, sys, os
-src, dst = sys.argv[1], sys.argv[2]
-for name in ("ur5", "panda"):
-    d = json.load(open(os.path.join(src, name + ".json")))
-    n, states = d["nv"], d["states"]
-    assert d["nq"] == n, "harness expects nq == nv (no continuous joints)"
-    fmt = lambda xs: " ".join(repr(float(x)) for x in xs)
-    lines = [f"{n} {len(states)}"]
-    for s in states:
-        for key in ("q_angle", "qd", "qdd"):
-            assert len(s[key]) == n
-            lines.append(fmt(s[key]))
-        for key in ("M", "C"):
-            lines.append(fmt(x for row in s[key] for x in row))
-        lines.append(fmt(s["G"]))
-        lines.append(fmt(s["tau"]))
-    with open(os.path.join(dst, name + ".txt"), "w") as f:
-        f.write("\n".join(lines) + "\n")
-EOF
+fixture_states "$BUILD/states"
 
 # --- 4. run and report -------------------------------------------------------------------
 log "timing (nice -n 0; batches=${PIN_BENCH_BATCHES:-21}, batch_ms=${PIN_BENCH_BATCH_MS:-30})"
