@@ -46,7 +46,7 @@ pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     }
     #[cfg(not(target_feature = "avx"))]
     {
-        sin_cos4_scalar(x)
+        sin_cos_each(x)
     }
 }
 
@@ -58,19 +58,23 @@ fn sin_cos4_lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let v = f64x4::new(x);
     // `!(|x| < LIMIT)` also catches NaN
     if !v.abs().cmp_lt(f64x4::splat(SIN_COS4_LIMIT)).all() {
-        return sin_cos4_scalar(x);
+        return sin_cos_each(x);
     }
     let (s, c) = v.sin_cos();
     (s.to_array(), c.to_array())
 }
 
-/// Four [`sin_cos`] calls: [`sin_cos4`] without AVX, and its fallback for arguments the
-/// lanes do not reduce (out of line there: never taken for joint angles).
+/// One [`sin_cos`] call per angle: [`sin_cos4`] and [`sin_cos2`] without AVX, and their
+/// fallback for arguments the lanes do not reduce (out of line there: never taken for
+/// joint angles).
 #[cfg_attr(target_feature = "avx", cold, inline(never))]
 #[cfg_attr(not(target_feature = "avx"), inline(always))]
-fn sin_cos4_scalar(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    let [(s0, c0), (s1, c1), (s2, c2), (s3, c3)] = x.map(sin_cos);
-    ([s0, s1, s2, s3], [c0, c1, c2, c3])
+fn sin_cos_each<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let (mut s, mut c) = ([0.0; N], [0.0; N]);
+    for i in 0..N {
+        (s[i], c[i]) = sin_cos(x[i]);
+    }
+    (s, c)
 }
 
 /// [`sin_cos4`] for two angles (`wide::f64x2` lanes with AVX, two [`sin_cos`] calls
@@ -89,7 +93,7 @@ pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     }
     #[cfg(not(target_feature = "avx"))]
     {
-        sin_cos2_scalar(x)
+        sin_cos_each(x)
     }
 }
 
@@ -100,18 +104,10 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     use wide::{f64x2, CmpLt};
     let v = f64x2::new(x);
     if !v.abs().cmp_lt(f64x2::splat(SIN_COS4_LIMIT)).all() {
-        return sin_cos2_scalar(x);
+        return sin_cos_each(x);
     }
     let (s, c) = v.sin_cos();
     (s.to_array(), c.to_array())
-}
-
-/// Two [`sin_cos`] calls (see [`sin_cos4_scalar`]).
-#[cfg_attr(target_feature = "avx", cold, inline(never))]
-#[cfg_attr(not(target_feature = "avx"), inline(always))]
-fn sin_cos2_scalar(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    let [(s0, c0), (s1, c1)] = x.map(sin_cos);
-    ([s0, s1], [c0, c1])
 }
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
@@ -164,7 +160,7 @@ mod tests {
                 }
                 #[cfg(not(target_feature = "avx"))]
                 {
-                    super::sin_cos4_scalar(xs).0.map(f64::to_bits)
+                    super::sin_cos_each(xs).0.map(f64::to_bits)
                 }
             });
             for i in 0..4 {
