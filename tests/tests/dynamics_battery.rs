@@ -179,6 +179,35 @@ fn christoffel_c_and_mass_matrix_agree_with_rnea() {
     }
 }
 
+#[test]
+fn coriolis_recursion_equals_the_christoffel_construction() {
+    for robot in bundled_robots() {
+        let num = Numeric::new(&robot.model);
+        let n = robot.model.dof();
+        let mut rng = Rng::new(5);
+        for _ in 0..STATES {
+            let (q, qd, _) = random_state(&robot.model, &mut rng);
+            let sums = num.coriolis_matrix(&q, &qd);
+            let recursion = num.coriolis_matrix_recursive(&q, &qd);
+            // One matrix by two algorithms that share only the kinematics: the Christoffel
+            // sums over the exact ∂M/∂q (dual numbers through the CRBA) and the O(n²)
+            // recursion. Only rounding separates them: a few hundred operations of
+            // ~1e-16 relative each on entries of size |M| |q̇| (per unit length).
+            let scale = mat_max(&num.mass_matrix(&q)) * max_abs(qd.iter().copied());
+            for i in 0..n {
+                for j in 0..n {
+                    let (a, b) = (sums.get(i, j), recursion.get(i, j));
+                    assert!(
+                        (a - b).abs() <= 1e-12 * scale,
+                        "{}: C({i},{j}) {a} by the Christoffel sums, {b} by the recursion",
+                        robot.label
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Passive dynamics `q̈ = M⁻¹(−C q̇ − G)` integrated with classic RK4.
 fn simulate_passive(
     num: &Numeric,

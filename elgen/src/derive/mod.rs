@@ -1,6 +1,7 @@
 //! Rigid-body algorithms written once over [`Scalar`]: forward kinematics, the recursive
 //! Newton–Euler algorithm (inverse dynamics, `C q̇`, `G`), the composite-rigid-body
-//! algorithm (`M`), the Christoffel-consistent Coriolis matrix, and the energies.
+//! algorithm (`M`), the Christoffel-consistent Coriolis matrix (from `∂M/∂q`, and by an
+//! O(n²) recursion), and the energies.
 //!
 //! Over `f64` they are the numeric reference ([`numeric`]); over [`crate::sym::Sym`]
 //! they build the expression graphs that code generation emits. All recursions run in
@@ -315,8 +316,7 @@ pub fn rnea<S: Scalar>(
         tau_joint[i] = t + value(&b.armature, params) * jqdd[i].clone();
         if let Some(par) = b.parent {
             let (r, p) = &pre.local[i];
-            let fp = r.mul_v(&f[i]);
-            let np = r.mul_v(&n[i]).add(&p.cross(&fp));
+            let (np, fp) = force_to_parent(&n[i], &f[i], r, p);
             f[par] = f[par].add(&fp);
             n[par] = n[par].add(&np);
         }
@@ -346,14 +346,7 @@ pub fn crba<S: Scalar>(model: &Model, params: &[S], q: &[S]) -> Mat<S> {
     let (jq, _, _) = joint_state(model, q, None, None);
     let pre = prepare(model, params, &jq);
     let nb = model.bodies.len();
-    let mut comp = pre.inertia.clone();
-    for i in (0..nb).rev() {
-        if let Some(par) = model.bodies[i].parent {
-            let (r, p) = &pre.local[i];
-            let moved = comp[i].to_parent(r, p);
-            comp[par] = comp[par].add(&moved);
-        }
-    }
+    let comp = composite_inertias(model, &pre);
     let mut mj = Mat::zeros(nb);
     for i in 0..nb {
         let b = &model.bodies[i];
@@ -372,9 +365,7 @@ pub fn crba<S: Scalar>(model: &Model, params: &[S], q: &[S]) -> Mat<S> {
         let mut j = i;
         while let Some(par) = model.bodies[j].parent {
             let (r, p) = &pre.local[j];
-            let fp = r.mul_v(&f);
-            n = r.mul_v(&n).add(&p.cross(&fp));
-            f = fp;
+            (n, f) = force_to_parent(&n, &f, r, p);
             j = par;
             let bj = &model.bodies[j];
             let e = sdot(bj.kind, &V3::from_f64(bj.axis), &n, &f);
@@ -417,38 +408,174 @@ fn project_matrix<S: Scalar>(model: &Model, mj: &Mat<S>) -> Mat<S> {
     out
 }
 
+/// The Christoffel-consistent Coriolis matrix by an O(n²) recursion over the tree, without
+/// `∂M/∂q`: the algorithm of Echeandia & Wensing (*Numerical methods to compute the
+/// Coriolis matrix and Christoffel symbols for rigid-body systems*, J. Comput. Nonlinear
+/// Dynam. 16, 2021; Pinocchio's `computeCoriolisMatrix`), here in body frames.
+///
+/// Per body `j`, in its frame: twist `V_j`, joint axis `S_j` and its rate seen from the
+/// base `Ṡ_j = V_j × S_j`, composite inertia `I_j` of the subtree and `F_j = I_j S_j`, the
+/// rate `D_j` of `I_j` due to the motion of the subtree relative to `j`, and the subtree's
+/// momentum relative to `j`, `h_j`. With `İ_j S_j = V_j ×* F_j − I_j Ṡ_j + D_j S_j` (the
+/// base-frame rate of `I_j`) and the subtree's momentum `p_j = I_j V_j + h_j`,
+///
+/// ```text
+/// u_j = I_j Ṡ_j + ½ (İ_j S_j + S_j ×* p_j),   w_j = ½ (İ_j S_j − S_j ×* p_j),
+/// C_jj = S_j·u_j,   and for every strict ancestor i of j (u_j, w_j, F_j carried to i):
+/// C_ij = S_i·u_j,   C_ji = Ṡ_i·F_j + S_i·w_j,
+/// ```
+///
+/// other entries zero (`u_j = I_j Ṡ_j + B_j S_j`, `w_j = B_jᵀ S_j` for the paper's
+/// `B = ½ (V×* I − I V× + (I V)×̄*)`). Cost: per pair of related bodies three force
+/// transports, against the O(n³) sweeps behind `∂M/∂q` that
+/// [`christoffel`] consumes; it agrees with that construction to rounding
+/// (`tests/tests/dynamics_battery.rs`).
+pub fn coriolis_matrix_recursive<S: Scalar>(
+    model: &Model,
+    params: &[S],
+    q: &[S],
+    qd: &[S],
+) -> Mat<S> {
+    let (jq, jqd, _) = joint_state(model, q, Some(qd), None);
+    let pre = prepare(model, params, &jq);
+    let nb = model.bodies.len();
+    let vel = body_velocities(model, &pre, &jqd);
+    let comp = composite_inertias(model, &pre);
+    let axis: Vec<(V3<S>, V3<S>)> = model.bodies.iter().map(motion_axis).collect();
+    let f: Vec<(V3<S>, V3<S>)> = (0..nb)
+        .map(|j| comp[j].momentum(&axis[j].0, &axis[j].1))
+        .collect();
+    // rate of the composite inertia and momentum relative to each body: every child `c`
+    // moves with `S_c q̇_c` relative to its parent
+    let mut rate: Vec<RigidInertia<S>> = vec![RigidInertia::zero(); nb];
+    let mut rel: Vec<(V3<S>, V3<S>)> = vec![(V3::zero(), V3::zero()); nb];
+    for c in (0..nb).rev() {
+        let Some(par) = model.bodies[c].parent else {
+            continue;
+        };
+        let (r, p) = &pre.local[c];
+        let (sw, sv) = (axis[c].0.scale(&jqd[c]), axis[c].1.scale(&jqd[c]));
+        let moved = rate[c].add(&comp[c].rate(&sw, &sv)).to_parent(r, p);
+        rate[par] = rate[par].add(&moved);
+        let own = (
+            rel[c].0.add(&f[c].0.scale(&jqd[c])),
+            rel[c].1.add(&f[c].1.scale(&jqd[c])),
+        );
+        let (n, fo) = force_to_parent(&own.0, &own.1, r, p);
+        rel[par] = (rel[par].0.add(&n), rel[par].1.add(&fo));
+    }
+    let axis_rate: Vec<(V3<S>, V3<S>)> = (0..nb).map(|j| motion_cross(&vel[j], &axis[j])).collect();
+    let dot = |m: &(V3<S>, V3<S>), x: &(V3<S>, V3<S>)| m.0.dot(&x.0) + m.1.dot(&x.1);
+    let half = S::from_f64(0.5);
+    let mut cj = Mat::zeros(nb);
+    for j in 0..nb {
+        let (s, sd) = (&axis[j], &axis_rate[j]);
+        let isd = comp[j].momentum(&sd.0, &sd.1);
+        let vxf = force_cross(&vel[j], &f[j]);
+        let ds = rate[j].momentum(&s.0, &s.1);
+        let idot_s = (vxf.0.sub(&isd.0).add(&ds.0), vxf.1.sub(&isd.1).add(&ds.1));
+        let iv = comp[j].momentum(&vel[j].0, &vel[j].1);
+        let sxp = force_cross(s, &(iv.0.add(&rel[j].0), iv.1.add(&rel[j].1)));
+        let mut u = (
+            isd.0.add(&idot_s.0.add(&sxp.0).scale(&half)),
+            isd.1.add(&idot_s.1.add(&sxp.1).scale(&half)),
+        );
+        let mut w = (
+            idot_s.0.sub(&sxp.0).scale(&half),
+            idot_s.1.sub(&sxp.1).scale(&half),
+        );
+        let mut fj = f[j].clone();
+        cj.set(j, j, dot(s, &u));
+        let mut i = j;
+        while let Some(par) = model.bodies[i].parent {
+            let (r, p) = &pre.local[i];
+            u = force_to_parent(&u.0, &u.1, r, p);
+            w = force_to_parent(&w.0, &w.1, r, p);
+            fj = force_to_parent(&fj.0, &fj.1, r, p);
+            i = par;
+            cj.set(i, j, dot(&axis[i], &u));
+            cj.set(j, i, dot(&axis_rate[i], &fj) + dot(&axis[i], &w));
+        }
+    }
+    project_matrix(model, &cj)
+}
+
+/// The joint's motion axis as a spatial motion `(angular, linear)` in the body frame.
+fn motion_axis<S: Scalar>(b: &crate::model::Body) -> (V3<S>, V3<S>) {
+    let a = V3::from_f64(b.axis);
+    match b.kind {
+        JointKind::Revolute => (a, V3::zero()),
+        JointKind::Prismatic => (V3::zero(), a),
+    }
+}
+
+/// Spatial motion cross product `m × x` of motions `(angular, linear)`.
+fn motion_cross<S: Scalar>(m: &(V3<S>, V3<S>), x: &(V3<S>, V3<S>)) -> (V3<S>, V3<S>) {
+    (m.0.cross(&x.0), m.0.cross(&x.1).add(&m.1.cross(&x.0)))
+}
+
+/// Spatial cross product `m ×* x` of a motion `m` and a force `x = (moment, force)`.
+fn force_cross<S: Scalar>(m: &(V3<S>, V3<S>), x: &(V3<S>, V3<S>)) -> (V3<S>, V3<S>) {
+    (m.0.cross(&x.0).add(&m.1.cross(&x.1)), m.0.cross(&x.1))
+}
+
 /// Kinetic energy `T = Σ_b ½ (m v·v + 2 v·(ω × h) + ω·I ω) + Σ_j ½ J_j q̇_j²` from the
 /// body velocities (a computation independent of [`crba`]).
 pub fn kinetic_energy<S: Scalar>(model: &Model, params: &[S], q: &[S], qd: &[S]) -> S {
     let (jq, jqd, _) = joint_state(model, q, Some(qd), None);
     let pre = prepare(model, params, &jq);
-    let mut w: Vec<V3<S>> = Vec::new();
-    let mut v: Vec<V3<S>> = Vec::new();
     let mut t = S::zero();
     let half = S::from_f64(0.5);
+    for (i, (wi, vi)) in body_velocities(model, &pre, &jqd).iter().enumerate() {
+        let b = &model.bodies[i];
+        let ine = &pre.inertia[i];
+        let e = ine.m.clone() * vi.dot(vi)
+            + S::from_f64(2.0) * vi.dot(&wi.cross(&ine.h))
+            + wi.dot(&ine.i.mul_v(wi));
+        let rotor = value(&b.armature, params) * jqd[i].clone() * jqd[i].clone();
+        t = t + half.clone() * (e + rotor);
+    }
+    t
+}
+
+/// Angular velocity and velocity of the origin of every body, in its own frame.
+fn body_velocities<S: Scalar>(model: &Model, pre: &Prepared<S>, jqd: &[S]) -> Vec<(V3<S>, V3<S>)> {
+    let mut out: Vec<(V3<S>, V3<S>)> = Vec::with_capacity(model.bodies.len());
     for (i, b) in model.bodies.iter().enumerate() {
         let (r, p) = &pre.local[i];
         let (wp, vp) = match b.parent {
             None => (V3::zero(), V3::zero()),
-            Some(par) => (w[par].clone(), v[par].clone()),
+            Some(par) => out[par].clone(),
         };
         let axis = V3::from_f64(b.axis);
         let wc = r.tr_mul_v(&wp);
         let vc = r.tr_mul_v(&vp.add(&wp.cross(p)));
-        let (wi, vi) = match b.kind {
+        out.push(match b.kind {
             JointKind::Revolute => (wc.add(&axis.scale(&jqd[i])), vc),
             JointKind::Prismatic => (wc, vc.add(&axis.scale(&jqd[i]))),
-        };
-        let ine = &pre.inertia[i];
-        let e = ine.m.clone() * vi.dot(&vi)
-            + S::from_f64(2.0) * vi.dot(&wi.cross(&ine.h))
-            + wi.dot(&ine.i.mul_v(&wi));
-        let rotor = value(&b.armature, params) * jqd[i].clone() * jqd[i].clone();
-        t = t + half.clone() * (e + rotor);
-        w.push(wi);
-        v.push(vi);
+        });
     }
-    t
+    out
+}
+
+/// Composite inertia of every body's subtree, in the body's frame.
+fn composite_inertias<S: Scalar>(model: &Model, pre: &Prepared<S>) -> Vec<RigidInertia<S>> {
+    let mut comp = pre.inertia.clone();
+    for i in (0..model.bodies.len()).rev() {
+        if let Some(par) = model.bodies[i].parent {
+            let (r, p) = &pre.local[i];
+            let moved = comp[i].to_parent(r, p);
+            comp[par] = comp[par].add(&moved);
+        }
+    }
+    comp
+}
+
+/// A spatial force (moment `n` about the child's origin, force `f`) given in a child frame
+/// with rotation `r` and origin `p` in its parent, expressed in the parent frame.
+fn force_to_parent<S: Scalar>(n: &V3<S>, f: &V3<S>, r: &M3<S>, p: &V3<S>) -> (V3<S>, V3<S>) {
+    let fp = r.mul_v(f);
+    (r.mul_v(n).add(&p.cross(&fp)), fp)
 }
 
 /// Potential energy `V = −Σ m g·p_com` (zero with every centre of mass at the base origin).

@@ -2,7 +2,10 @@
 //! (and in [`Dual`] numbers for the exact `∂M/∂q` behind the Coriolis matrix). Tests and
 //! benchmarks compare generated code against it.
 
-use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use super::{
+    christoffel, coriolis_matrix_recursive, crba, frame_poses, kinetic_energy, potential_energy,
+    rnea, Mat,
+};
 use crate::model::Model;
 use crate::scalar::Dual;
 
@@ -73,9 +76,15 @@ impl<'a> Numeric<'a> {
             .collect()
     }
 
-    /// Christoffel-consistent Coriolis matrix `C(q, q̇)`.
+    /// Christoffel-consistent Coriolis matrix `C(q, q̇)`, from the exact `∂M/∂q`.
     pub fn coriolis_matrix(&self, q: &[f64], qd: &[f64]) -> Mat<f64> {
         christoffel(&self.mass_matrix_derivatives(q), qd)
+    }
+
+    /// The same matrix by the O(n²) recursion of [`coriolis_matrix_recursive`] (which
+    /// generated code uses for large trees): a second, independent construction.
+    pub fn coriolis_matrix_recursive(&self, q: &[f64], qd: &[f64]) -> Mat<f64> {
+        coriolis_matrix_recursive(self.model, &self.params, q, qd)
     }
 
     /// `C(q, q̇) q̇` (RNEA without gravity at q̈ = 0).

@@ -212,6 +212,34 @@ impl<S: Scalar> RigidInertia<S> {
         }
     }
 
+    /// Rate of change of this inertia, as seen from a fixed frame, when the body moves
+    /// with angular velocity `w` and origin velocity `v` (`V ×* I − I V×`): an inertia-like
+    /// value with zero mass, first moment `w × h + m v` and rotational part
+    /// `[w×] I − I [w×] + 2 (h·v) 1 − v hᵀ − h vᵀ` (linear in `(m, h, I)`, so
+    /// [`Self::to_parent`], [`Self::add`] and [`Self::momentum`] apply to it).
+    pub fn rate(&self, w: &V3<S>, v: &V3<S>) -> Self {
+        let h = w.cross(&self.h).add(&v.scale(&self.m));
+        // columns of [w×] I; [w×] I − I [w×] = [w×] I + ([w×] I)ᵀ for symmetric I
+        let wi: Vec<V3<S>> = (0..3)
+            .map(|b| w.cross(&V3(std::array::from_fn(|a| self.i.0[a][b].clone()))))
+            .collect();
+        let hv = S::from_f64(2.0) * self.h.dot(v);
+        let mut i = M3::from_f64([[0.0; 3]; 3]);
+        for a in 0..3 {
+            for b in a..3 {
+                let mut e = wi[b].0[a].clone() + wi[a].0[b].clone()
+                    - v.0[a].clone() * self.h.0[b].clone()
+                    - self.h.0[a].clone() * v.0[b].clone();
+                if a == b {
+                    e = e + hv.clone();
+                }
+                i.0[a][b] = e.clone();
+                i.0[b][a] = e;
+            }
+        }
+        RigidInertia { m: S::zero(), h, i }
+    }
+
     /// Momentum of the body moving with angular velocity `w` and origin velocity `v`:
     /// returns `(angular momentum about the origin n = I w + h × v, linear f = m v + w × h)`.
     pub fn momentum(&self, w: &V3<S>, v: &V3<S>) -> (V3<S>, V3<S>) {
@@ -242,6 +270,39 @@ mod tests {
         let ra = r.mul_v(&V3(a));
         for i in 0..3 {
             assert!((ra.0[i] - a[i]).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn inertia_rate_is_the_derivative_of_the_moved_inertia() {
+        // a body (mass, offset centre, full inertia) moved rigidly by the twist (w, v) for
+        // a time ±h: the rate is the central difference of the moved inertias, error
+        // h²/6 |d³I/dt³| ≈ 1e-11 plus rounding 1e-16/h ≈ 1e-11 (|I| ~ 1, h = 1e-5)
+        let ic = M3::from_f64([[0.3, 0.02, -0.01], [0.02, 0.25, 0.03], [-0.01, 0.03, 0.2]]);
+        let body = RigidInertia::from_com(1.7, &V3([0.1, -0.25, 0.4]), &ic);
+        let (w, v) = ([0.4, -0.9, 0.7], [0.3, 0.5, -0.8]);
+        let moved = |t: f64| {
+            let wn = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            let axis = [w[0] / wn, w[1] / wn, w[2] / wn];
+            let r = axis_rotation(axis, &(wn * t).cos(), &(wn * t).sin());
+            body.to_parent(&r, &V3(v.map(|x| x * t)))
+        };
+        let h = 1e-5;
+        let (a, b) = (moved(h), moved(-h));
+        let rate = body.rate(&V3(w), &V3(v));
+        assert_eq!(rate.m, 0.0);
+        for k in 0..3 {
+            let d = (a.h.0[k] - b.h.0[k]) / (2.0 * h);
+            assert!(
+                (rate.h.0[k] - d).abs() < 1e-9,
+                "h[{k}]: {} vs {d}",
+                rate.h.0[k]
+            );
+            for l in 0..3 {
+                let d = (a.i.0[k][l] - b.i.0[k][l]) / (2.0 * h);
+                let x = rate.i.0[k][l];
+                assert!((x - d).abs() < 1e-9, "I[{k}][{l}]: {x} vs {d}");
+            }
         }
     }
 

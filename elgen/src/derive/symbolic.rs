@@ -6,7 +6,10 @@
 //! inertias) exist once, which is what the combined entry point `terms()` of generated
 //! code exploits; each output's own cost is the operation count of its live subgraph.
 
-use super::{christoffel, crba, frame_poses, kinetic_energy, potential_energy, rnea, Mat};
+use super::{
+    christoffel, coriolis_matrix_recursive, crba, frame_poses, kinetic_energy, potential_energy,
+    rnea, Mat,
+};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::sym::{Graph, Id, Leaf, OpCount, Sym, SymContext};
@@ -159,7 +162,7 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let params: Vec<Sym> = (0..model.parameters.len()).map(|i| ctx.param(i)).collect();
 
     let m = crba(model, &params, &q);
-    let c = coriolis_from_mass_matrix(&ctx, &m, &qd);
+    let c = coriolis_of_tree(&ctx, model, &params, &q, &qd, &m);
     let outputs = Outputs {
         coriolis_times_qd: rnea(model, &params, &q, Some(&qd), None, [0.0; 3]),
         gravity: rnea(model, &params, &q, None, None, model.gravity),
@@ -180,6 +183,45 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     };
     drop((q, qd, qdd, params));
     outputs.into_dynamics(ctx, n)
+}
+
+/// Largest share of the operations of the `∂M/∂q` form with which the recursion is chosen
+/// (see [`coriolis_of_tree`]).
+const RECURSION_MAX_OPS: (usize, usize) = (17, 20);
+
+/// The Coriolis matrix of a kinematic tree: the O(n²) recursion
+/// ([`coriolis_matrix_recursive`]) when it needs at most 85 % of the operations of the
+/// best form built from `∂M/∂q` ([`coriolis_from_mass_matrix`]), else that form.
+///
+/// The margin is measured, not derived: the recursion keeps more values alive across its
+/// passes, so each of its operations costs more, and the `∂M/∂q` forms' long sums of
+/// products fuse into FMAs better. Native builds (docs/performance.md, "Session 4"), ratio
+/// of operations → of time: Panda with 9 coordinates 0.70 → 0.74 (616 against 838 ns),
+/// with the fingers coupled (8) 0.83 → 0.96, with them locked (7) 0.95 → 1.18; with
+/// default flags the recursion is faster in all three (0.72, 0.79, 0.88). Small arms keep
+/// the `∂M/∂q` forms (UR5: 1 064 against 752 operations, two-link arm 22 against 10).
+fn coriolis_of_tree(
+    ctx: &SymContext,
+    model: &Model,
+    params: &[Sym],
+    q: &[Sym],
+    qd: &[Sym],
+    m: &Mat<Sym>,
+) -> Mat<Sym> {
+    let from_m = coriolis_from_mass_matrix(ctx, m, qd);
+    let recursive = coriolis_matrix_recursive(model, params, q, qd);
+    let (num, den) = RECURSION_MAX_OPS;
+    if den * op_total(ctx, &recursive) <= num * op_total(ctx, &from_m) {
+        recursive
+    } else {
+        from_m
+    }
+}
+
+/// Operations of the live subgraph of a symbolic matrix.
+fn op_total(ctx: &SymContext, x: &Mat<Sym>) -> usize {
+    let roots = ctx.ids(x.entries());
+    ctx.graph().op_count(&roots).total()
 }
 
 /// `∂M/∂q_k` for every coordinate (symmetric entries differentiated once), then the
@@ -235,11 +277,7 @@ pub(crate) fn coriolis_from_mass_matrix(ctx: &SymContext, m: &Mat<Sym>, qd: &[Sy
         }
     }
     let textbook = christoffel(&dm, qd);
-    let ops = |x: &Mat<Sym>| {
-        let roots = ctx.ids(x.entries());
-        ctx.graph().op_count(&roots).total()
-    };
-    if ops(&textbook) < ops(&c) {
+    if op_total(ctx, &textbook) < op_total(ctx, &c) {
         textbook
     } else {
         c
