@@ -208,6 +208,34 @@ fn coriolis_recursion_equals_the_christoffel_construction() {
     }
 }
 
+#[test]
+fn gravity_from_composite_first_moments_equals_rnea() {
+    for robot in bundled_robots() {
+        let num = Numeric::new(&robot.model);
+        let mut rng = Rng::new(6);
+        for _ in 0..STATES {
+            let (q, _, _) = random_state(&robot.model, &mut rng);
+            let g = num.gravity(&q);
+            let composite = elgen::derive::gravity_composite(
+                &robot.model,
+                num.parameters(),
+                &q,
+                robot.model.gravity,
+            );
+            // the same forces by two recursions (RNEA's backward pass of body forces, the
+            // subtrees' first moments): rounding only, ~1e-16 relative per operation
+            let scale = max_abs(g.iter().copied()).max(1.0);
+            for (i, (a, b)) in g.iter().zip(&composite).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-13 * scale,
+                    "{}: G[{i}] {a} by RNEA, {b} from composite first moments",
+                    robot.label
+                );
+            }
+        }
+    }
+}
+
 /// Passive dynamics `q̈ = M⁻¹(−C q̇ − G)` integrated with classic RK4.
 fn simulate_passive(
     num: &Numeric,

@@ -7,8 +7,8 @@
 //! code exploits; each output's own cost is the operation count of its live subgraph.
 
 use super::{
-    christoffel, coriolis_matrix_recursive, crba, frame_poses, kinetic_energy, potential_energy,
-    rnea, Mat,
+    christoffel, coriolis_matrix_recursive, crba, frame_poses, gravity_composite, kinetic_energy,
+    potential_energy, rnea, Mat,
 };
 use crate::model::Model;
 use crate::scalar::Scalar;
@@ -27,7 +27,8 @@ pub struct SymbolicDynamics {
     pub coriolis_matrix: Vec<Id>,
     /// `C(q, q̇) q̇` from RNEA.
     pub coriolis_times_qd: Vec<Id>,
-    /// `G(q)`.
+    /// `G(q)` (from the subtrees' first moments for a URDF model,
+    /// [`super::gravity_composite`]).
     pub gravity: Vec<Id>,
     /// `τ(q, q̇, q̈)` from RNEA.
     pub inverse_dynamics: Vec<Id>,
@@ -165,7 +166,9 @@ pub fn derive_all(model: &Model) -> SymbolicDynamics {
     let c = coriolis_of_tree(&ctx, model, &params, &q, &qd, &m);
     let outputs = Outputs {
         coriolis_times_qd: rnea(model, &params, &q, Some(&qd), None, [0.0; 3]),
-        gravity: rnea(model, &params, &q, None, None, model.gravity),
+        // (τ and C q̇ + G stay one RNEA each: splitting off the gravity costs operations
+        // and time there, Panda9 τ 209 → 228 ns, docs/performance.md "Session 4")
+        gravity: gravity_composite(model, &params, &q, model.gravity),
         inverse_dynamics: rnea(model, &params, &q, Some(&qd), Some(&qdd), model.gravity),
         nonlinear_effects: rnea(model, &params, &q, Some(&qd), None, model.gravity),
         kinetic_energy: kinetic_energy(model, &params, &q, &qd),
