@@ -3,16 +3,19 @@
 #
 #   bench/pinocchio/run.sh            # full run (about a minute once built)
 #   bench/pinocchio/run.sh --quick    # 3 short batches per algorithm: a smoke test
+#   bench/pinocchio/run.sh --baseline # the harness for the x86-64 baseline (-O3 only)
 #
 # 1. creates bench/.venv (reused) and pip-installs Pinocchio from PyPI (wheel `pin`, which
 #    ships the C++ headers and shared libraries under site-packages/cmeel.prefix) plus the
 #    header-only cmeel wheels it does not pull in itself (Eigen, urdfdom_headers);
-# 2. builds bench/pinocchio/harness.cpp with g++ -O3 -march=native -DNDEBUG, and the URDF
+# 2. builds bench/pinocchio/harness.cpp with g++ -O3 -march=native -DNDEBUG (--baseline:
+#    without -march=native, into harness-baseline), and the URDF
 #    exporter export_model.cpp, into bench/build/pinocchio/ (reused while the source, flags
 #    and CPU are unchanged), and exports the three URDFs to Pinocchio model files;
 # 3. converts tests/fixtures/pinocchio/{ur5,panda}.json into plain-text states;
 # 4. runs the harness (which fails loudly if Pinocchio disagrees with the fixtures), then
-#    prints a markdown table and writes bench/results/pinocchio.json.
+#    prints a markdown table and writes bench/results/pinocchio.json (--baseline:
+#    pinocchio-baseline.json).
 #
 # Environment: PYTHON (interpreter for the venv, default python3), PIN_BENCH_BATCHES
 # (default 21), PIN_BENCH_BATCH_MS (default 30), PIN_BENCH_JSON (output path, default
@@ -32,12 +35,20 @@ OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio.json}"
 PY="${PYTHON:-python3}"
 CXX="${CXX:-g++}"
 
-if [[ "${1:-}" == "--quick" ]]; then
-  export PIN_BENCH_BATCHES="${PIN_BENCH_BATCHES:-3}" PIN_BENCH_BATCH_MS="${PIN_BENCH_BATCH_MS:-10}"
-elif [[ $# -gt 0 ]]; then
-  echo "usage: $0 [--quick]" >&2
-  exit 2
-fi
+# The harness is built with -O3 -march=native (the issue's reference); --baseline builds
+# it for the x86-64 baseline instead (-O3 only), the flags of a default cargo build, and
+# writes bench/results/pinocchio-baseline.json.
+MARCH=(-march=native)
+HARNESS=harness
+for arg in "$@"; do
+  case "$arg" in
+    --quick) export PIN_BENCH_BATCHES="${PIN_BENCH_BATCHES:-3}" PIN_BENCH_BATCH_MS="${PIN_BENCH_BATCH_MS:-10}" ;;
+    --baseline) MARCH=(); HARNESS=harness-baseline
+                OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio-baseline.json}" ;;
+    *) echo "usage: $0 [--quick] [--baseline]" >&2; exit 2 ;;
+  esac
+done
+FLAGS="-O3${MARCH[*]:+ ${MARCH[*]}}"
 
 BENCH_TAG=pinocchio-bench
 # shellcheck source=../common.sh
@@ -63,8 +74,8 @@ COMMON=("${DEFS[@]}" -isystem "$PIN_INC" -isystem "$EIGEN_INC" -isystem "$URDF_I
 # x86-64, no -march=native): see export_model.cpp for the ABI reason.
 build "$BUILD/export_model" "$HERE/export_model.cpp" "$CXX" -std=c++17 -O1 "${COMMON[@]}" "$HERE/export_model.cpp" -o "$BUILD/export_model" \
   -L"$PIN_LIB" -lpinocchio_parsers -lpinocchio_default -lboost_serialization -Wl,-rpath,"$PIN_LIB"
-# The harness: header-only Pinocchio algorithms, compiled here with -O3 -march=native.
-build "$BUILD/harness" "$HERE/harness.cpp" "$CXX" -std=c++17 -O3 -march=native -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/harness" \
+# The harness: header-only Pinocchio algorithms, compiled here with $FLAGS.
+build "$BUILD/$HARNESS" "$HERE/harness.cpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/$HARNESS" \
   -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
 
 mkdir -p "$BUILD/models"
@@ -76,13 +87,13 @@ mkdir -p "$BUILD/models"
 fixture_states "$BUILD/states"
 
 # --- 4. run and report -------------------------------------------------------------------
-log "timing (nice -n 0; batches=${PIN_BENCH_BATCHES:-21}, batch_ms=${PIN_BENCH_BATCH_MS:-30})"
-nice -n 0 "$BUILD/harness" "$BUILD/models" "$BUILD/states" "$BUILD/results.tsv" >&2
+log "timing $HARNESS ($FLAGS; nice -n 0; batches=${PIN_BENCH_BATCHES:-21}, batch_ms=${PIN_BENCH_BATCH_MS:-30})"
+nice -n 0 "$BUILD/$HARNESS" "$BUILD/models" "$BUILD/states" "$BUILD/results.tsv" >&2
 
 mkdir -p "$(dirname "$OUT_JSON")"
-"$VENV/bin/python" - "$BUILD/results.tsv" "$OUT_JSON" "$HDR_VERSION" "$CPU" <<'EOF'
+"$VENV/bin/python" - "$BUILD/results.tsv" "$OUT_JSON" "$HDR_VERSION" "$CPU" "$FLAGS" <<'EOF'
 import json, sys, datetime
-tsv, out, version, cpu = sys.argv[1:5]
+tsv, out, version, cpu, flags = sys.argv[1:6]
 order = ["ur5", "two_link", "panda9", "panda7"]
 labels = {"ur5": "UR5", "two_link": "two_link (armature 5)",
           "panda9": "Panda, 9 coords (mimic independent)", "panda7": "Panda arm, 7 coords (fingers locked)"}
@@ -95,12 +106,12 @@ for line in open(tsv):
     wall.setdefault(key, {})[algo] = float(med_wall)
 assert sorted(models) == sorted(order) and all(len(m) == 7 for m in models.values()), models
 date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-doc = {"pinocchio_version": version, "cpu": cpu, "date": date,
+doc = {"pinocchio_version": version, "cpu": cpu, "date": date, "flags": flags,
        "models": {k: models[k] for k in order}}
 with open(out, "w") as f:
     json.dump(doc, f, indent=2)
     f.write("\n")
-print(f"Pinocchio {version}, {cpu}, {date}: median ns per call, thread CPU time "
+print(f"Pinocchio {version} ({flags}), {cpu}, {date}: median ns per call, thread CPU time "
       "(crba fills the upper triangle only)\n")
 header = ("| model | nq | " + " | ".join(["crba", "rnea", "computeCoriolisMatrix",
           "computeGeneralizedGravity", "nonLinearEffects", "aba"]) + " |\n"

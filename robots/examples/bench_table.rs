@@ -1,5 +1,6 @@
 //! The benchmark summary: generated code against the numeric reference (same process),
-//! against Pinocchio (`bench/results/pinocchio.json`, if present) and against the CasADi
+//! against Pinocchio (`bench/results/pinocchio.json`, built with `-march=native`, and
+//! `pinocchio-baseline.json`, built without, if present) and against the CasADi
 //! code-generation peer (operation counts and published timings; and as measured on this
 //! machine by `bench/casadi/run.sh`, `bench/results/casadi.json`, if present).
 //!
@@ -303,39 +304,51 @@ fn main() {
         );
     }
 
-    let pin_path =
-        std::path::Path::new(elgen_robots::ROBOTS_DIR).join("../bench/results/pinocchio.json");
-    match std::fs::read_to_string(&pin_path)
-        .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-    {
-        Some(pin) => {
+    // Pinocchio built with -march=native (the reference) and, if measured, for the
+    // x86-64 baseline (`bench/pinocchio/run.sh --baseline`), the flags of a default build
+    let ours = if cfg!(target_feature = "avx2") {
+        "generated with AVX2 (e.g. -C target-cpu=native)"
+    } else {
+        "generated with the default target features"
+    };
+    for file in ["pinocchio.json", "pinocchio-baseline.json"] {
+        let pin_path = std::path::Path::new(elgen_robots::ROBOTS_DIR)
+            .join("../bench/results")
+            .join(file);
+        let Some(pin) = std::fs::read_to_string(&pin_path)
+            .ok()
+            .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        else {
             println!(
-                "\n## Against Pinocchio {} ({}; target: generated ≥ 5× faster)\n",
-                pin["pinocchio_version"].as_str().unwrap_or("?"),
+                "\n(no {}: that Pinocchio comparison skipped)",
                 pin_path.display()
             );
-            println!("| model | Pinocchio algorithm | Pinocchio (ns) | generated (ns) | speed-up | ≥ 5× |");
-            println!("|---|---|---|---|---|---|");
-            for m in &all {
-                for (f, key, pname) in PIN {
-                    let Some(p) = pin["models"][m.name][key].as_f64() else {
-                        continue;
-                    };
-                    let g = m.gen[f].0;
-                    println!(
-                        "| {} | {pname} | {p:.0} | {g:.0} ({f}) | {:.1}× | {} |",
-                        m.name,
-                        p / g,
-                        if p / g >= 5.0 { "yes" } else { "**no**" }
-                    );
-                }
+            continue;
+        };
+        println!(
+            "\n## Against Pinocchio {} built with {} ({}; {ours}; target: generated ≥ 5× faster)\n",
+            pin["pinocchio_version"].as_str().unwrap_or("?"),
+            pin["flags"].as_str().unwrap_or("-O3 -march=native"),
+            pin_path.display()
+        );
+        println!(
+            "| model | Pinocchio algorithm | Pinocchio (ns) | generated (ns) | speed-up | ≥ 5× |"
+        );
+        println!("|---|---|---|---|---|---|");
+        for m in &all {
+            for (f, key, pname) in PIN {
+                let Some(p) = pin["models"][m.name][key].as_f64() else {
+                    continue;
+                };
+                let g = m.gen[f].0;
+                println!(
+                    "| {} | {pname} | {p:.0} | {g:.0} ({f}) | {:.1}× | {} |",
+                    m.name,
+                    p / g,
+                    if p / g >= 5.0 { "yes" } else { "**no**" }
+                );
             }
         }
-        None => println!(
-            "\n(no {} : Pinocchio comparison skipped)",
-            pin_path.display()
-        ),
     }
 
     println!("\n## Against the CasADi code-generation peer (its published figures)\n");
