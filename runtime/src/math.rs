@@ -19,18 +19,18 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// to 10⁷; no joint angle comes near.
 pub const SIN_COS4_LIMIT: f64 = 1e6;
 
-/// Sines and cosines of four angles at once. When the build targets AVX
-/// (`-C target-cpu=native` on such a machine, or `-C target-feature=+avx`) they are
-/// computed in SIMD lanes (`wide::f64x4::sin_cos`: a three-part Cody–Waite reduction by π/2
-/// and minimax polynomials, after Agner Fog's vector class library), within one ulp
-/// (absolute) of `f64::sin`/`f64::cos` for |x| < [`SIN_COS4_LIMIT`]; lanes beyond it or
-/// not finite are computed by [`sin_cos`]. With SSE2 alone (Rust's default for x86-64) the
-/// vector rounding is emulated and four [`sin_cos`] calls are faster, so that is what this
-/// function does there (results identical to [`sin_cos`]).
+/// Sines and cosines of four angles at once, in SIMD lanes: a three-part Cody–Waite
+/// reduction by π/2 and minimax polynomials (after Agner Fog's vector class library), within
+/// one ulp (absolute) of `f64::sin`/`f64::cos` for |x| < [`SIN_COS4_LIMIT`]; lanes beyond
+/// it or not finite are computed by [`sin_cos`]. When the build targets AVX
+/// (`-C target-cpu=native` on such a machine, or `-C target-feature=+avx`) the lanes are
+/// `wide::f64x4::sin_cos`; without (Rust's default for x86-64, SSE2) `wide` emulates the
+/// vector rounding and integer comparisons, so the same algorithm is written here in plain
+/// `f64`/`u64` lane arithmetic ([`sin_cos_lanes`]), which LLVM vectorizes with SSE2.
 ///
 /// Generated dynamics call it for groups of three or four joint angles (four angles:
-/// 27 ns against 44 ns for four [`sin_cos`] with `target-cpu=native`; the generated
-/// functions 4–19 % faster, docs/performance.md).
+/// 27 ns against 44 ns for four [`sin_cos`] with `target-cpu=native`; with default flags
+/// the generated functions 3–32 % faster than with [`sin_cos`] calls, docs/performance.md).
 ///
 /// ```
 /// let ([s0, s1, s2, s3], [c0, c1, c2, c3]) = elgen_runtime::math::sin_cos4([0.5, -2.0, 3.0, 1e300]);
@@ -46,11 +46,11 @@ pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     }
     #[cfg(not(target_feature = "avx"))]
     {
-        sin_cos_each(x)
+        sin_cos_lanes(x)
     }
 }
 
-/// The SIMD path of [`sin_cos4`] (compiled, and tested, whatever the target features).
+/// The `wide` lanes of [`sin_cos4`] (compiled, and tested, whatever the target features).
 #[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
 #[inline(always)]
 fn sin_cos4_lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
@@ -64,11 +64,10 @@ fn sin_cos4_lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     (s.to_array(), c.to_array())
 }
 
-/// One [`sin_cos`] call per angle: [`sin_cos4`] and [`sin_cos2`] without AVX, and their
-/// fallback for arguments the lanes do not reduce (out of line there: never taken for
-/// joint angles).
-#[cfg_attr(target_feature = "avx", cold, inline(never))]
-#[cfg_attr(not(target_feature = "avx"), inline(always))]
+/// One [`sin_cos`] call per angle: the fallback of the lanes for arguments they do not
+/// reduce (out of line: never taken for joint angles).
+#[cold]
+#[inline(never)]
 fn sin_cos_each<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     let (mut s, mut c) = ([0.0; N], [0.0; N]);
     for i in 0..N {
@@ -77,7 +76,7 @@ fn sin_cos_each<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     (s, c)
 }
 
-/// [`sin_cos4`] for two angles (`wide::f64x2` lanes with AVX, two [`sin_cos`] calls
+/// [`sin_cos4`] for two angles (`wide::f64x2` lanes with AVX, [`sin_cos_lanes`]
 /// otherwise).
 ///
 /// ```
@@ -93,11 +92,11 @@ pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     }
     #[cfg(not(target_feature = "avx"))]
     {
-        sin_cos_each(x)
+        sin_cos_lanes(x)
     }
 }
 
-/// The SIMD path of [`sin_cos2`] (compiled, and tested, whatever the target features).
+/// The `wide` lanes of [`sin_cos2`] (compiled, and tested, whatever the target features).
 #[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
 #[inline(always)]
 fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
@@ -108,6 +107,75 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     }
     let (s, c) = v.sin_cos();
     (s.to_array(), c.to_array())
+}
+
+/// The algorithm of `wide`'s `sin_cos` in plain `f64`/`u64` arithmetic per lane, for
+/// builds without AVX (where LLVM vectorizes it with SSE2; `wide` would emulate its
+/// vector rounding and 64-bit comparisons there): `x·2/π` is rounded by adding 1.5·2⁵²,
+/// whose low mantissa bits are then the quadrant; the swap of sine and cosine and the
+/// signs are bit masks, so there is no branch but the range check. Same accuracy as
+/// [`sin_cos4`]; lanes with |x| ≥ [`SIN_COS4_LIMIT`] or not finite go to [`sin_cos`].
+///
+/// ```
+/// let ([s0, s1, s2], [c0, c1, c2]) = elgen_runtime::math::sin_cos_lanes([0.5, -2.0, 7e6]);
+/// for (x, s, c) in [(0.5f64, s0, c0), (-2.0, s1, c1), (7e6, s2, c2)] {
+///     assert!((s - x.sin()).abs() <= f64::EPSILON && (c - x.cos()).abs() <= f64::EPSILON);
+/// }
+/// ```
+#[inline(always)]
+pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    if !x.iter().all(|v| v.abs() < SIN_COS4_LIMIT) {
+        return sin_cos_each(x);
+    }
+    const MAGIC: f64 = 6755399441055744.0; // 1.5 · 2⁵²: x + MAGIC rounds x to an integer
+    const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
+    const DP1: f64 = 7.853981554508209228515625E-1 * 2.0;
+    const DP2: f64 = 7.94662735614792836714E-9 * 2.0;
+    const DP3: f64 = 3.06161699786838294307E-17 * 2.0;
+    const SIN: [f64; 6] = [
+        -1.66666666666666307295E-1,
+        8.33333333332211858878E-3,
+        -1.98412698295895385996E-4,
+        2.75573136213857245213E-6,
+        -2.50507477628578072866E-8,
+        1.58962301576546568060E-10,
+    ];
+    const COS: [f64; 6] = [
+        4.16666666666665929218E-2,
+        -1.38888888888730564116E-3,
+        2.48015872888517045348E-5,
+        -2.75573141792967388112E-7,
+        2.08757008419747316778E-9,
+        -1.13585365213876817300E-11,
+    ];
+    const SIGN: u64 = 1 << 63;
+    let (mut s, mut c) = ([0.0; N], [0.0; N]);
+    for i in 0..N {
+        let xa = x[i].abs();
+        let ym = fma(xa, TWO_OVER_PI, MAGIC);
+        let q = ym.to_bits();
+        let y = ym - MAGIC;
+        let r = fma(-y, DP3, fma(-y, DP2, fma(-y, DP1, xa)));
+        let r2 = r * r;
+        let horner = |p: &[f64; 6]| {
+            let mut acc = p[5];
+            for k in (0..5).rev() {
+                acc = fma(acc, r2, p[k]);
+            }
+            acc
+        };
+        let ps = fma(r * r2, horner(&SIN), r);
+        let pc = fma(r2 * r2, horner(&COS), fma(-0.5, r2, 1.0));
+        let swap = 0u64.wrapping_sub(q & 1);
+        let (psb, pcb) = (ps.to_bits(), pc.to_bits());
+        let sin1 = (pcb & swap) | (psb & !swap);
+        let cos1 = (psb & swap) | (pcb & !swap);
+        let sign_sin = ((q << 62) ^ x[i].to_bits()) & SIGN;
+        let sign_cos = ((q.wrapping_add(1) & 2) << 62) & SIGN;
+        s[i] = f64::from_bits(sin1 ^ sign_sin);
+        c[i] = f64::from_bits(cos1 ^ sign_cos);
+    }
+    (s, c)
 }
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
@@ -145,31 +213,34 @@ mod tests {
         assert!(s.is_nan() && c.is_nan());
     }
 
-    /// The SIMD lanes (tested whether or not this build uses them) and `sin_cos4` agree
-    /// with `f64::sin`/`f64::cos` to one ulp (absolute): a dense grid over ±3 400 rad
-    /// (every joint angle and far beyond), random angles up to 10⁷, and the lanes that
-    /// fall back (beyond the limit, ±∞, NaN) in every lane position.
+    /// Both lane implementations (tested whether or not this build uses them) agree with
+    /// `f64::sin`/`f64::cos` to one ulp (absolute), and `sin_cos4` is the one this build
+    /// selects: a dense grid over ±3 400 rad (every joint angle and far beyond), random
+    /// angles up to 10⁷, and the lanes that fall back (beyond the limit, ±∞, NaN) in every
+    /// lane position.
     #[test]
     fn sin_cos4_agrees_with_std_to_an_ulp() {
         let check = |xs: [f64; 4]| {
-            let (s, c) = super::sin_cos4_lanes(xs);
-            assert_eq!(super::sin_cos4(xs).0.map(f64::to_bits), {
-                #[cfg(target_feature = "avx")]
-                {
-                    s.map(f64::to_bits)
-                }
-                #[cfg(not(target_feature = "avx"))]
-                {
-                    super::sin_cos_each(xs).0.map(f64::to_bits)
-                }
-            });
-            for i in 0..4 {
-                let x = xs[i];
-                if x.is_finite() {
-                    assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
-                    assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
-                } else {
-                    assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
+            let wide = super::sin_cos4_lanes(xs);
+            let ours = super::sin_cos_lanes(xs);
+            let chosen = if cfg!(target_feature = "avx") {
+                wide
+            } else {
+                ours
+            };
+            assert_eq!(
+                super::sin_cos4(xs).0.map(f64::to_bits),
+                chosen.0.map(f64::to_bits)
+            );
+            for (s, c) in [wide, ours] {
+                for i in 0..4 {
+                    let x = xs[i];
+                    if x.is_finite() {
+                        assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
+                        assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
+                    } else {
+                        assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
+                    }
                 }
             }
         };
@@ -187,7 +258,15 @@ mod tests {
         for _ in 0..250_000 {
             check([next(), next(), next(), next()]);
         }
-        for odd in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 3e6, -1e300] {
+        for odd in [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            3e6,
+            -1e300,
+            0.0,
+            -0.0,
+        ] {
             for lane in 0..4 {
                 let mut xs = [0.1, -1.2, 2.3, -3.4];
                 xs[lane] = odd;
@@ -200,17 +279,17 @@ mod tests {
     #[test]
     fn sin_cos2_agrees_with_std_to_an_ulp() {
         let check = |xs: [f64; 2]| {
-            let (s, c) = super::sin_cos2_lanes(xs);
-            let (s2, c2) = super::sin_cos2(xs);
-            for i in 0..2 {
-                let x = xs[i];
-                if x.is_finite() {
-                    for (si, ci) in [(s[i], c[i]), (s2[i], c2[i])] {
-                        assert!((si - x.sin()).abs() <= f64::EPSILON, "sin {x}: {si}");
-                        assert!((ci - x.cos()).abs() <= f64::EPSILON, "cos {x}: {ci}");
+            let wide = super::sin_cos2_lanes(xs);
+            let ours = super::sin_cos_lanes(xs);
+            for (s, c) in [wide, ours, super::sin_cos2(xs)] {
+                for i in 0..2 {
+                    let x = xs[i];
+                    if x.is_finite() {
+                        assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
+                        assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
+                    } else {
+                        assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
                     }
-                } else {
-                    assert!(s[i].is_nan() && c[i].is_nan() && s2[i].is_nan() && c2[i].is_nan());
                 }
             }
         };
