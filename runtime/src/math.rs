@@ -213,6 +213,20 @@ mod tests {
         assert!(s.is_nan() && c.is_nan());
     }
 
+    /// Lane `i` of `(s, c)` is within one ulp (absolute) of `(sin, cos)(xs[i])`, or NaN
+    /// where `xs[i]` is not finite.
+    fn assert_within_an_ulp<const N: usize>(xs: [f64; N], s: [f64; N], c: [f64; N]) {
+        for i in 0..N {
+            let x = xs[i];
+            if x.is_finite() {
+                assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
+                assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
+            } else {
+                assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
+            }
+        }
+    }
+
     /// Both lane implementations (tested whether or not this build uses them) agree with
     /// `f64::sin`/`f64::cos` to one ulp (absolute), and `sin_cos4` is the one this build
     /// selects: a dense grid over ±3 400 rad (every joint angle and far beyond), random
@@ -233,15 +247,7 @@ mod tests {
                 chosen.0.map(f64::to_bits)
             );
             for (s, c) in [wide, ours] {
-                for i in 0..4 {
-                    let x = xs[i];
-                    if x.is_finite() {
-                        assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
-                        assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
-                    } else {
-                        assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
-                    }
-                }
+                assert_within_an_ulp(xs, s, c);
             }
         };
         for i in (-2_000_000..=2_000_000).step_by(4) {
@@ -282,15 +288,7 @@ mod tests {
             let wide = super::sin_cos2_lanes(xs);
             let ours = super::sin_cos_lanes(xs);
             for (s, c) in [wide, ours, super::sin_cos2(xs)] {
-                for i in 0..2 {
-                    let x = xs[i];
-                    if x.is_finite() {
-                        assert!((s[i] - x.sin()).abs() <= f64::EPSILON, "sin {x}: {}", s[i]);
-                        assert!((c[i] - x.cos()).abs() <= f64::EPSILON, "cos {x}: {}", c[i]);
-                    } else {
-                        assert!(s[i].is_nan() && c[i].is_nan(), "{x}");
-                    }
-                }
+                assert_within_an_ulp(xs, s, c);
             }
         };
         for i in (-2_000_000..=2_000_000).step_by(2) {
