@@ -122,6 +122,9 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 ///     assert!((s - x.sin()).abs() <= f64::EPSILON && (c - x.cos()).abs() <= f64::EPSILON);
 /// }
 /// ```
+// the constants with the digits they are published with (Cephes, via Agner Fog's vector
+// class library and `wide`); they round to the same `f64`s as their shortest forms
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     if !x.iter().all(|v| v.abs() < SIN_COS4_LIMIT) {
