@@ -16,6 +16,9 @@
 //!   and [`macro_support`] (the library side of `#[derive(EulerLagrange)]`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// Matrix and tree algorithms index several arrays with one row/column/body index; the
+// iterator forms clippy suggests obscure them.
+#![allow(clippy::needless_range_loop)]
 
 pub mod barrier;
 pub mod config;

@@ -34,8 +34,7 @@ fn check(robot: &str, urdf: &str, opts: ModelOptions) {
             .map(|x| x.as_f64().unwrap())
             .collect()
     };
-    let mat =
-        |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().flat_map(|r| vec(r)).collect() };
+    let mat = |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().flat_map(vec).collect() };
     let num = Numeric::new(&model);
     let states = data["states"].as_array().unwrap();
     assert_eq!(states.len(), 20);

@@ -153,6 +153,8 @@ pub fn cholesky_solve(a: &Mat<f64>, b: &[f64]) -> Option<Vec<f64>> {
         for k in 0..j {
             d -= l[j * n + k] * l[j * n + k];
         }
+        // `!(d > 0)` on purpose: it also rejects NaN
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(d > 0.0) || !d.is_finite() {
             return None;
         }
