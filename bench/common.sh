@@ -1,6 +1,10 @@
 # Shared by bench/pinocchio/run.sh and bench/casadi/run.sh (sourced, not run). The caller
-# sets BENCH_TAG (log prefix), BENCH (this directory), VENV, PY, CXX and CPU-independent
-# settings, then calls the functions below.
+# sets BENCH_TAG (log prefix) and BENCH (this directory), then calls the functions below.
+
+ROOT=$(dirname "$BENCH")   # the repository
+VENV="$BENCH/.venv"        # one virtualenv for both scripts
+PY="${PYTHON:-python3}"
+CXX="${CXX:-g++}"
 
 log() { echo "[$BENCH_TAG] $*" >&2; }
 

@@ -30,12 +30,8 @@ REQS=("pin==${PIN_VERSION}" "cmeel-eigen==3.4.1" "cmeel-urdfdom-headers==3.0.0" 
 t_start=$(date +%s)
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BENCH=$(dirname "$HERE")
-ROOT=$(dirname "$BENCH")
-VENV="$BENCH/.venv"
 BUILD="$BENCH/build/casadi"
 OUT_JSON="${CASADI_BENCH_JSON:-$BENCH/results/casadi.json}"
-PY="${PYTHON:-python3}"
-CXX="${CXX:-g++}"
 CC="${CC:-gcc}"
 
 if [[ "${1:-}" == "--quick" ]]; then

@@ -28,12 +28,8 @@ REQS=("pin==${PIN_VERSION}" "cmeel-eigen==3.4.1" "cmeel-urdfdom-headers==3.0.0")
 t_start=$(date +%s)
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BENCH=$(dirname "$HERE")
-ROOT=$(dirname "$BENCH")
-VENV="$BENCH/.venv"
 BUILD="$BENCH/build/pinocchio"
 OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio.json}"
-PY="${PYTHON:-python3}"
-CXX="${CXX:-g++}"
 
 # The harness is built with -O3 -march=native (the issue's reference); --baseline builds
 # it for the x86-64 baseline instead (-O3 only), the flags of a default cargo build, and
