@@ -401,10 +401,8 @@ pub fn crba<S: Scalar>(model: &Model, params: &[S], q: &[S]) -> Mat<S> {
         let b = &model.bodies[i];
         let axis = V3::from_f64(b.axis);
         // spatial force F = I_c S_i, expressed in frame i
-        let (mut n, mut f) = match b.kind {
-            JointKind::Revolute => comp[i].momentum(&axis, &V3::zero()),
-            JointKind::Prismatic => comp[i].momentum(&V3::zero(), &axis),
-        };
+        let s = motion_axis(b);
+        let (mut n, mut f) = comp[i].momentum(&s.0, &s.1);
         let sdot = |kind: JointKind, ax: &V3<S>, n: &V3<S>, f: &V3<S>| match kind {
             JointKind::Revolute => ax.dot(n),
             JointKind::Prismatic => ax.dot(f),
