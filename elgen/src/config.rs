@@ -60,6 +60,7 @@ pub struct Config {
     strict: bool,
     regressor: bool,
     friction: bool,
+    params: Option<PathBuf>,
 }
 
 impl Default for Config {
@@ -81,6 +82,7 @@ impl Config {
             strict: false,
             regressor: false,
             friction: false,
+            params: None,
         }
     }
 
@@ -101,6 +103,15 @@ impl Config {
     /// gravity, …).
     pub fn options(&mut self, options: ModelOptions) -> &mut Self {
         self.options = options;
+        self
+    }
+
+    /// Inertial parameters from a file (what `elgen identify --out` writes) in place of
+    /// the URDF's values, for every model of this configuration
+    /// ([`ModelOptions::with_params`]; see [`crate::model::params`]). The file is an
+    /// input: `cargo:rerun-if-changed` names it and the generated header stamps it.
+    pub fn params(&mut self, path: impl AsRef<Path>) -> &mut Self {
+        self.params = Some(path.as_ref().to_path_buf());
         self
     }
 
@@ -164,6 +175,9 @@ impl Config {
     /// Generate every model without writing anything.
     pub fn generate_sources(&self) -> Result<Vec<Generated>, Error> {
         let mut options = self.options.clone().with_input_policy(self.input);
+        if let Some(p) = &self.params {
+            options = options.with_params(p.clone());
+        }
         if self.strict {
             options = options.with_strict(true);
         }

@@ -220,6 +220,14 @@ pub struct Identified {
     pub weights: Vec<f64>,
     /// Samples used.
     pub samples: usize,
+    /// The same base parameters of the model as loaded (its own inertial values).
+    pub nominal: Vec<f64>,
+    /// The regressor's column names.
+    pub columns: Vec<String>,
+    /// A full parameter vector with the identified base parameters: the model's own
+    /// values for the dependent columns, the independent ones absorbing the rest
+    /// ([`BaseParameters::complete`]); what `--params` reads back.
+    pub parameters: Vec<f64>,
 }
 
 /// The triangular factor of a stack `[A | b]` (`B + 1` columns), folded in block by block.
@@ -379,8 +387,13 @@ pub fn identify(
     let std: Vec<f64> = (0..b)
         .map(|i| (sigma2 * rinv[i].iter().map(|x| x * x).sum::<f64>()).sqrt())
         .collect();
+    let pi0 =
+        crate::derive::regressor::parameters::<f64>(model, &model.default_parameters(), columns);
     Ok(Identified {
         names,
+        parameters: base.complete(&beta, &pi0),
+        nominal: base.map(&pi0),
+        columns: columns.iter().map(|c| c.name.clone()).collect(),
         beta,
         std,
         condition,
@@ -439,27 +452,26 @@ fn check_excitation(
 }
 
 impl Identified {
-    /// The result as TOML: one `[[base_parameter]]` table each (expression, value,
-    /// standard deviation), the condition number, the residuals and weights, and the
-    /// same base parameters of the model as loaded (`nominal`) if given.
-    pub fn to_toml(&self, model: &str, log: &str, nominal: Option<&[f64]>) -> String {
+    /// The result as TOML: the condition number, the residuals and weights, the same
+    /// base parameters of the model as loaded (`nominal`), one `[[base_parameter]]` table
+    /// each (expression, value, standard deviation), and one `[[parameter]]` table per
+    /// regressor column with the full parameters ([`Identified::parameters`]), which
+    /// `--params` reads back ([`crate::model::params`]).
+    pub fn to_toml(&self, model: &str, log: &str) -> String {
         let mut s = format!(
             "# Base parameters identified by `elgen identify` (least squares, weighted per joint).\n\
              model = {}\nlog = {}\nsamples = {}\ncondition_number = {:e}\n\
-             residual_rms = {:?}\nweights = {:?}\n",
+             residual_rms = {:?}\nweights = {:?}\n\
+             # the same base parameters of the model as loaded (its own inertial values)\n\
+             nominal = {:?}\n",
             toml::Value::String(model.to_string()),
             toml::Value::String(log.to_string()),
             self.samples,
             self.condition,
             self.residual_rms,
             self.weights,
+            self.nominal,
         );
-        if let Some(nominal) = nominal {
-            s.push_str(&format!(
-                "# the same base parameters of the model as loaded (its own inertial values)\n\
-                 nominal = {nominal:?}\n"
-            ));
-        }
         for (i, name) in self.names.iter().enumerate() {
             let rel = if self.beta[i] != 0.0 {
                 100.0 * self.std[i] / self.beta[i].abs()
@@ -472,6 +484,16 @@ impl Identified {
                 self.beta[i],
                 self.std[i],
                 if rel.is_finite() { format!("{rel:.3}") } else { "inf".into() }
+            ));
+        }
+        s.push_str(
+            "\n# A full parameter set with these base parameters (the model's own values for the\n\
+             # columns that only act in combinations): `elgen MODEL --params THIS_FILE` reads it.\n",
+        );
+        for (c, v) in self.columns.iter().zip(&self.parameters) {
+            s.push_str(&format!(
+                "\n[[parameter]]\ncolumn = {}\nvalue = {v:e}\n",
+                toml::Value::String(c.to_string()),
             ));
         }
         s

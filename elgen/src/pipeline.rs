@@ -190,6 +190,7 @@ fn load(input: &Input, options: &ModelOptions) -> Result<Loaded, ModelError> {
     };
     let mut inputs: Vec<PathBuf> = info.urdf.iter().cloned().collect();
     inputs.extend(info.description.clone());
+    inputs.extend(info.options.params().map(Path::to_path_buf));
     Ok(Loaded {
         model,
         info,
@@ -361,11 +362,14 @@ pub fn run_with_progress(
         .type_name
         .clone()
         .unwrap_or_else(|| crate::naming::type_name(&model.name));
-    let source = match (&request.source, &request.input) {
+    let mut source = match (&request.source, &request.input) {
         (Some(s), _) => s.clone(),
         (None, Input::File(path)) => display_source(path),
         (None, Input::Description { description, .. }) => display_source(&description.path),
     };
+    if let Some(p) = info.options.params() {
+        source = format!("{source} with parameters {}", display_source(p));
+    }
     let emit_options = EmitOptions {
         source,
         source_hash: source_hash(&inputs, &request.options)?,

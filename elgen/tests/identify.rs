@@ -97,7 +97,7 @@ fn ur5_base_parameters_are_recovered() {
         );
     }
     assert!(id.condition > 1.0 && id.condition.is_finite());
-    let toml: toml::Table = id.to_toml("ur5", "ur5.csv", None).parse().unwrap();
+    let toml: toml::Table = id.to_toml("ur5", "ur5.csv").parse().unwrap();
     assert_eq!(toml["base_parameter"].as_array().unwrap().len(), 36);
 }
 

@@ -78,6 +78,17 @@ impl BaseParameters {
             .collect()
     }
 
+    /// A full parameter vector with base parameters `beta`: `pi0` with each independent
+    /// column's entry set so that [`Self::map`] gives `beta` (the dependent and the
+    /// no-effect columns keep `pi0`'s values). Every such vector has the same dynamics.
+    pub fn complete(&self, beta: &[f64], pi0: &[f64]) -> Vec<f64> {
+        let mut pi = pi0.to_vec();
+        for ((&i, comb), &b) in self.independent.iter().zip(&self.combinations).zip(beta) {
+            pi[i] = comb.iter().fold(b, |acc, &(d, k)| acc - k * pi0[d]);
+        }
+        pi
+    }
+
     /// Each base parameter written out with the column names, e.g.
     /// `link2.Izz + 0.09·link3.m + 0.3·link3.mcx` (coefficients to 6 significant digits).
     pub fn expressions(&self, columns: &[Column]) -> Vec<String> {

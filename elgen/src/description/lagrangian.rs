@@ -241,6 +241,10 @@ impl Description {
                 "symbolic parameters (--symbolic)",
                 !overrides.symbolic().is_empty(),
             ),
+            (
+                "inertial parameters (--params)",
+                overrides.params().is_some(),
+            ),
         ];
         for (what, set) in cli_only {
             if set {

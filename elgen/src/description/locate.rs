@@ -140,7 +140,7 @@ pub(crate) fn key_line(text: &str, dotted: &str) -> Option<u32> {
 }
 
 /// The 1-based column, in characters, of byte `pos` on its line.
-pub(super) fn column_of(text: &str, pos: usize) -> u32 {
+pub(crate) fn column_of(text: &str, pos: usize) -> u32 {
     let pos = pos.min(text.len());
     let before = text.get(..pos).unwrap_or("");
     let start = before.rfind('\n').map_or(0, |i| i + 1);
@@ -188,7 +188,7 @@ pub(super) fn unclosed_bracket(text: &str, pos: usize) -> Option<usize> {
 }
 
 /// Line (1-based) and dotted key at byte `pos` of a TOML text.
-pub(super) fn locate(text: &str, pos: usize) -> (u32, Option<String>) {
+pub(crate) fn locate(text: &str, pos: usize) -> (u32, Option<String>) {
     let pos = pos.min(text.len());
     let before = text.get(..pos).unwrap_or("");
     let line_no = before.matches('\n').count() as u32 + 1;

@@ -29,6 +29,7 @@
 pub mod error;
 pub mod lagrangian;
 pub mod options;
+pub mod params;
 pub mod urdf;
 
 pub use error::ModelError;

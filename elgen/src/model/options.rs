@@ -73,6 +73,7 @@ pub struct ModelOptions {
     angle_snap_tolerance: Option<Option<f64>>,
     input: Option<crate::input::InputPolicy>,
     strict: Option<bool>,
+    params: Option<std::path::PathBuf>,
 }
 
 impl ModelOptions {
@@ -143,6 +144,19 @@ impl ModelOptions {
     pub fn with_strict(mut self, strict: bool) -> Self {
         self.strict = Some(strict);
         self
+    }
+
+    /// Inertial parameters from a file ([`crate::model::params`]: the `[[parameter]]`
+    /// tables `elgen identify` writes) in place of the URDF's values of the bodies and
+    /// joints it names. Set only by the caller (the command line, `Config`).
+    pub fn with_params(mut self, path: impl Into<std::path::PathBuf>) -> Self {
+        self.params = Some(path.into());
+        self
+    }
+
+    /// The parameter file, if any (see [`Self::with_params`]).
+    pub fn params(&self) -> Option<&std::path::Path> {
+        self.params.as_deref()
     }
 
     /// Whether warnings are errors.
@@ -226,6 +240,9 @@ impl ModelOptions {
         }
         if overrides.strict.is_some() {
             out.strict = overrides.strict;
+        }
+        if overrides.params.is_some() {
+            out.params.clone_from(&overrides.params);
         }
         for (k, v) in &overrides.armature {
             out.armature.insert(k.clone(), *v);

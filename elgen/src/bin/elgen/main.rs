@@ -137,6 +137,10 @@ struct ModelArgs {
     /// Keep inertial parameters symbolic (runtime fields), e.g. `link2.mass`, `*.mass`.
     #[arg(long = "symbolic", value_name = "SELECTOR")]
     symbolic: Vec<String>,
+    /// Inertial parameters from a file (what `elgen identify --out` writes: its
+    /// `[[parameter]]` tables) in place of the URDF's values.
+    #[arg(long = "params", value_name = "FILE")]
+    params_file: Option<PathBuf>,
     /// Do not snap near-0/±1 URDF constants to exact values.
     #[arg(long)]
     no_snap: bool,
@@ -353,6 +357,9 @@ impl ModelArgs {
         }
         if self.no_snap {
             o = o.with_snap_tolerance(None);
+        }
+        if let Some(p) = &self.params_file {
+            o = o.with_params(p.clone());
         }
         let mut policy = elgen::input::InputPolicy {
             allow_outside: self.allow_outside_paths,
@@ -687,11 +694,6 @@ fn identify(
     let id = with_progress("identifying", |_| {
         elgen::identify::identify(&model, &columns, &base, &samples, log)
     })?;
-    let nominal = base.map(&regressor::parameters::<f64>(
-        &model,
-        &model.default_parameters(),
-        &columns,
-    ));
     tell!(
         "elgen: {} samples, {} base parameters, condition number {:.3e}, residual RMS per joint {:?}",
         id.samples,
@@ -702,7 +704,7 @@ fn identify(
             .map(|x| format!("{x:.3e}"))
             .collect::<Vec<_>>()
     );
-    let toml = id.to_toml(&model.name, &log.display().to_string(), Some(&nominal));
+    let toml = id.to_toml(&model.name, &log.display().to_string());
     match out {
         None => print!("{toml}"),
         Some(path) => {

@@ -78,5 +78,9 @@ pub fn load(path: &Path, opts: &ModelOptions) -> Result<Model, ModelError> {
 
 /// Reads URDF text into a [`Model`]; `source` is the file name used in error messages.
 pub fn from_str(xml: &str, source: &str, opts: &ModelOptions) -> Result<Model, ModelError> {
-    reader::Reader::new(xml, source, opts)?.build()
+    let mut model = reader::Reader::new(xml, source, opts)?.build()?;
+    if let Some(path) = opts.params() {
+        super::params::ParameterFile::read(path, &opts.input_policy())?.apply(&mut model)?;
+    }
+    Ok(model)
 }
