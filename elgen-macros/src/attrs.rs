@@ -112,10 +112,10 @@ pub(crate) fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
     let system = match r.urdf {
         Some(path) => System::Urdf {
             path,
-            options: match d.gravity {
+            options: Box::new(match d.gravity {
                 Some(g) => r.options.with_gravity(g),
                 None => r.options,
-            },
+            }),
             barriers: d.barriers,
         },
         None if d.is_lagrangian() => System::Description(Box::new(d)),

@@ -78,7 +78,7 @@ pub enum System {
         /// Extra `[[barrier]]` entries.
         barriers: Vec<crate::description::BarrierEntry>,
         /// Options on top of the sidecar's (gravity, locked joints, mimic mode).
-        options: ModelOptions,
+        options: Box<ModelOptions>,
     },
     /// A system defined by its Lagrangian; `parameters` are filled from the fields.
     Description(Box<Description>),
@@ -258,7 +258,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
             });
             d.barriers.extend(barriers.iter().cloned());
             d.parameters.symbolic.clear();
-            let overrides = options.clone();
+            let overrides = (**options).clone();
             // first without symbolic parameters, to map the fields to selectors
             let (plain, _) = d.load_model_from(&full, &overrides, has_sidecar)?;
             let mut selectors: Vec<String> = Vec::new();

@@ -161,7 +161,7 @@ fn derive_macro_on_a_urdf_struct() {
         system: System::Urdf {
             path: "two_link.urdf".into(),
             barriers: Vec::new(),
-            options: ModelOptions::new(),
+            options: Box::new(ModelOptions::new()),
         },
         manifest_dir: robots(),
         define_default: true,

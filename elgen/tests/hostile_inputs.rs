@@ -457,7 +457,7 @@ fn the_derive_macro_path_escapes_the_same_inputs() {
         system: System::Urdf {
             path: "robot.urdf".into(),
             barriers: Vec::new(),
-            options: elgen::model::options::ModelOptions::new(),
+            options: Box::new(elgen::model::options::ModelOptions::new()),
         },
         manifest_dir: dir.clone(),
         define_default: true,

@@ -185,8 +185,9 @@ impl ParameterFile {
                 ),
             ));
         };
-        // per body: its ten values and the entry of the first one given
-        let mut inertial: BTreeMap<usize, ([Option<f64>; 10], (u32, u32))> = BTreeMap::new();
+        // per body: its ten values and the position of the first one given
+        type Given = ([Option<f64>; 10], (u32, u32));
+        let mut inertial: BTreeMap<usize, Given> = BTreeMap::new();
         let mut armature: Vec<(usize, f64, (u32, u32))> = Vec::new();
         let mut friction = 0usize;
         for e in &self.entries {
