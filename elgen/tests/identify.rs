@@ -191,6 +191,53 @@ fn cli_identifies_and_never_overwrites_an_input() {
     let toml: toml::Table = std::fs::read_to_string(&out).unwrap().parse().unwrap();
     assert_eq!(toml["base_parameter"].as_array().unwrap().len(), 36);
     assert_eq!(toml["nominal"].as_array().unwrap().len(), 36);
+    assert!(!toml.contains_key("consistent_rss"));
+
+    // --consistent: the fit's statistics, a consistent value per base parameter, and
+    // full parameters that load back without an inertia warning
+    let consistent = dir.join("consistent.toml");
+    let run = common::elgen()
+        .arg("identify")
+        .arg(&urdf)
+        .arg("--log")
+        .arg(&csv)
+        .arg("--consistent")
+        .arg("--out")
+        .arg(&consistent)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("physically consistent fit: weighted RSS"),
+        "{stderr}"
+    );
+    let toml: toml::Table = std::fs::read_to_string(&consistent)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(toml["consistent_converged"].as_bool(), Some(true));
+    let (rss, ls) = (
+        toml["consistent_rss"].as_float().unwrap(),
+        toml["least_squares_rss"].as_float().unwrap(),
+    );
+    assert!(rss >= ls * (1.0 - 1e-9), "{rss} < {ls}");
+    for b in toml["base_parameter"].as_array().unwrap() {
+        assert!(b["consistent_value"].as_float().unwrap().is_finite());
+    }
+    let run = common::elgen()
+        .arg("info")
+        .arg(&urdf)
+        .arg("--params")
+        .arg(&consistent)
+        .arg("--strict")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 
     let before = std::fs::read_to_string(&csv).unwrap();
     let run = common::elgen()

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use elgen::derive::base_parameters::base_parameters;
 use elgen::derive::numeric::Numeric;
 use elgen::derive::regressor::{columns, parameters, BODY_PARAMETERS};
-use elgen::identify::{identify, read_log};
+use elgen::identify::{identify, inconsistent_bodies, read_log, with_consistent_fit};
 use elgen::model::options::ModelOptions;
 use elgen::model::Model;
 
@@ -69,6 +69,11 @@ fn true_parameters(model: &Model) -> Vec<f64> {
 
 /// A noise-free CSV log of `true_model` at random states within the joint limits.
 fn log(true_model: &Model, samples: usize, seed: u64) -> String {
+    noisy_log(true_model, samples, seed, 0.0)
+}
+
+/// [`log`] with Gaussian torque noise of standard deviation `noise` [N m].
+fn noisy_log(true_model: &Model, samples: usize, seed: u64, noise: f64) -> String {
     let n = true_model.dof();
     let num = Numeric::new(true_model);
     let mut rng = Rng(seed);
@@ -92,7 +97,10 @@ fn log(true_model: &Model, samples: usize, seed: u64) -> String {
             .collect();
         let qd: Vec<f64> = (0..n).map(|_| rng.uniform(-2.0, 2.0)).collect();
         let qdd: Vec<f64> = (0..n).map(|_| rng.uniform(-5.0, 5.0)).collect();
-        let tau = num.inverse_dynamics(&q, &qd, &qdd);
+        let mut tau = num.inverse_dynamics(&q, &qd, &qdd);
+        for t in &mut tau {
+            *t += noise * rng.normal();
+        }
         let row: Vec<String> = q
             .iter()
             .chain(&qd)
@@ -402,4 +410,114 @@ fn generated_code_names_its_parameter_file_and_reruns_on_it() {
         .next()
         .unwrap()
         .contains("with parameters id.toml"));
+}
+
+/// The weighted residual sum of squares of full parameters `pi` under an identification's
+/// factor.
+fn rss(
+    id: &elgen::identify::Identified,
+    base: &elgen::derive::base_parameters::BaseParameters,
+    pi: &[f64],
+) -> f64 {
+    let beta = base.map(pi);
+    let b = beta.len();
+    let f = &id.factor;
+    let mut s = f[b][b] * f[b][b];
+    for i in 0..b {
+        let r: f64 = (i..b).map(|j| f[i][j] * beta[j]).sum::<f64>() - f[i][b];
+        s += r * r;
+    }
+    s
+}
+
+#[test]
+fn consistent_fit_is_physical_and_no_worse_than_the_truth() {
+    let dir = common::scratch("params_consistent");
+    for (name, opts, noise, samples) in [
+        // noise-free: the data fix β exactly; the fit must keep them
+        ("ur10", ModelOptions::default(), 0.0, 60),
+        // noisy and short: least squares gives unphysical bodies
+        (
+            "panda",
+            ModelOptions::default()
+                .with_locked("panda_finger_joint1", 0.02)
+                .with_locked("panda_finger_joint2", 0.02),
+            0.5,
+            40,
+        ),
+        ("z1", ModelOptions::default(), 0.3, 40),
+    ] {
+        let urdf = corpus(name);
+        let nominal = load(&urdf, &opts);
+        let truth_pi = true_parameters(&nominal);
+        let truth_file = dir.join(format!("{name}_truth.toml"));
+        std::fs::write(&truth_file, params_toml(&nominal, &truth_pi)).unwrap();
+        let truth = load(&urdf, &opts.clone().with_params(&truth_file));
+        assert!(truth.warnings.is_empty(), "{:?}", truth.warnings);
+        let cols = columns(&nominal, false);
+        let base = base_parameters(&nominal, &cols).unwrap();
+        let log_file = dir.join(format!("{name}.csv"));
+        let samples = read_log(
+            &log_file,
+            &noisy_log(&truth, samples, 11, noise),
+            nominal.dof(),
+        )
+        .unwrap();
+        let ls = identify(&nominal, &cols, &base, &samples, &log_file).unwrap();
+        let ls_bad = inconsistent_bodies(&ls, &nominal, &cols).len();
+        // the noisy short logs are chosen so that least squares is unphysical: the
+        // constraints are active
+        assert!(
+            noise == 0.0 || ls_bad > 0,
+            "{name}: least squares is already consistent"
+        );
+        let id = with_consistent_fit(ls.clone(), &nominal, &cols, &base);
+        let fit = id.consistent.as_ref().unwrap();
+        assert!(
+            fit.converged,
+            "{name}: {} iterations, gap {:e}",
+            fit.iterations, fit.gap
+        );
+        // every body physical
+        assert!(
+            inconsistent_bodies(&id, &nominal, &cols).is_empty(),
+            "{name}: {:?}",
+            fit.min_eigenvalues
+        );
+        for (body, e, _) in &fit.min_eigenvalues {
+            assert!(*e >= -1e-12, "{name}: {body}: {e:e}");
+        }
+        // optimality against feasible points: no better than least squares, no worse than
+        // the true parameters (feasible), to the solver's tolerance
+        let (r_fit, r_ls) = fit.rss;
+        let r_true = rss(&ls, &base, &truth_pi);
+        let scale = r_true.max(1e-20 * (1.0 + ls.factor[0][0].powi(2)));
+        if noise > 0.0 {
+            // the weights are the inverse noise: RSS differences are in units of σ²
+            assert!(
+                r_fit >= r_ls * (1.0 - 1e-9),
+                "{name}: {r_fit:e} < LS {r_ls:e}"
+            );
+            assert!(
+                r_fit <= r_true + 1e-6 * scale,
+                "{name}: fit RSS {r_fit:e} > true parameters' {r_true:e}"
+            );
+        } else {
+            // exact data: the consistent base parameters are the least-squares ones
+            let m = ls.beta.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+            for (i, (a, b)) in fit.beta.iter().zip(&ls.beta).enumerate() {
+                assert!((a - b).abs() <= 1e-6 * m, "{name}: β{i} {a} vs {b}");
+            }
+        }
+        // the consistent parameters load without a warning
+        let f = dir.join(format!("{name}_identified.toml"));
+        std::fs::write(&f, id.to_toml(&nominal.name, "log.csv")).unwrap();
+        let m = load(&urdf, &opts.clone().with_params(&f));
+        assert!(m.warnings.is_empty(), "{name}: {:?}", m.warnings);
+        eprintln!(
+            "{name}: noise {noise}, {} samples: least squares {ls_bad} inconsistent bodies, RSS {r_ls:.4e}; consistent RSS {r_fit:.4e} (truth {r_true:.4e}), {} iterations",
+            samples.len(),
+            fit.iterations
+        );
+    }
 }

@@ -60,6 +60,11 @@ enum Command {
         /// Identify armature, viscous and Coulomb friction parameters too.
         #[arg(long)]
         friction: bool,
+        /// Also fit full parameters that are physically consistent (every body's
+        /// pseudo-inertia positive semidefinite; armature and friction ≥ 0): the
+        /// `[[parameter]]` tables of the output are then those.
+        #[arg(long)]
+        consistent: bool,
         /// Write the result (TOML) here instead of standard output; never an input.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
@@ -271,8 +276,9 @@ fn main() -> ExitCode {
             model,
             log,
             friction,
+            consistent,
             out,
-        }) => identify(&model, log.as_deref(), friction, out.as_deref()),
+        }) => identify(&model, log.as_deref(), friction, consistent, out.as_deref()),
         Some(Command::Eval {
             model,
             q,
@@ -668,6 +674,7 @@ fn identify(
     args: &ModelArgs,
     log: Option<&Path>,
     friction: bool,
+    consistent: bool,
     out: Option<&Path>,
 ) -> Result<(), Failure> {
     use elgen::derive::{base_parameters::base_parameters, regressor};
@@ -691,8 +698,16 @@ fn identify(
     }
     let columns = regressor::columns(&model, friction);
     let base = base_parameters(&model, &columns)?;
-    let id = with_progress("identifying", |_| {
-        elgen::identify::identify(&model, &columns, &base, &samples, log)
+    let id = with_progress("identifying", |stage| {
+        let id = elgen::identify::identify(&model, &columns, &base, &samples, log)?;
+        if consistent {
+            stage("physically consistent fit");
+            Ok(elgen::identify::with_consistent_fit(
+                id, &model, &columns, &base,
+            ))
+        } else {
+            Ok::<_, elgen::identify::IdentifyError>(id)
+        }
     })?;
     tell!(
         "elgen: {} samples, {} base parameters, condition number {:.3e}, residual RMS per joint {:?}",
@@ -704,6 +719,24 @@ fn identify(
             .map(|x| format!("{x:.3e}"))
             .collect::<Vec<_>>()
     );
+    if let Some(fit) = &id.consistent {
+        tell!(
+            "elgen: physically consistent fit: weighted RSS {:.6e} (least squares {:.6e}, +{:.3} %), {} Newton steps{}",
+            fit.rss.0,
+            fit.rss.1,
+            100.0 * (fit.rss.0 / fit.rss.1 - 1.0),
+            fit.iterations,
+            if fit.converged { "" } else { " (not converged: duality gap above the tolerance)" }
+        );
+    } else {
+        let bad: Vec<&str> = elgen::identify::inconsistent_bodies(&id, &model, &columns);
+        if !bad.is_empty() {
+            tell!(
+                "elgen: the least-squares parameters of {} are not physically consistent (--consistent fits ones that are)",
+                one_line(&bad.join(", "))
+            );
+        }
+    }
     let toml = id.to_toml(&model.name, &log.display().to_string());
     match out {
         None => print!("{toml}"),

@@ -19,6 +19,8 @@ use crate::derive::base_parameters::BaseParameters;
 use crate::derive::regressor::{regressor_numeric, Column};
 use crate::model::Model;
 
+pub mod consistent;
+
 /// Rows folded into the triangular factor at a time.
 const BLOCK_ROWS: usize = 4096;
 
@@ -228,6 +230,12 @@ pub struct Identified {
     /// values for the dependent columns, the independent ones absorbing the rest
     /// ([`BaseParameters::complete`]); what `--params` reads back.
     pub parameters: Vec<f64>,
+    /// The triangular factor `[R | r]` (`B + 1` square, row-major) of the weighted stack
+    /// `[Y_base | τ]`: the weighted residual sum of squares of any `β` is
+    /// `‖R β − r‖² + ρ²`, `ρ = factor[B][B]` the least-squares residual.
+    pub factor: Vec<Vec<f64>>,
+    /// The physically consistent fit, when asked for ([`consistent::fit`]).
+    pub consistent: Option<consistent::Fit>,
 }
 
 /// The triangular factor of a stack `[A | b]` (`B + 1` columns), folded in block by block.
@@ -394,6 +402,14 @@ pub fn identify(
         parameters: base.complete(&beta, &pi0),
         nominal: base.map(&pi0),
         columns: columns.iter().map(|c| c.name.clone()).collect(),
+        factor: (0..=b)
+            .map(|i| {
+                (0..=b)
+                    .map(|j| if i < r.nrows() { r[(i, j)] } else { 0.0 })
+                    .collect()
+            })
+            .collect(),
+        consistent: None,
         beta,
         std,
         condition,
@@ -401,6 +417,53 @@ pub fn identify(
         weights,
         samples: samples.len(),
     })
+}
+
+/// `id` with the physically consistent fit ([`consistent::fit`]): its
+/// [`Identified::parameters`] become the consistent ones (what `--params` reads back);
+/// `beta` and `std` stay the least-squares estimate's, the consistent base parameters
+/// are in [`Identified::consistent`].
+pub fn with_consistent_fit(
+    mut id: Identified,
+    model: &Model,
+    columns: &[Column],
+    base: &BaseParameters,
+) -> Identified {
+    let pi0 =
+        crate::derive::regressor::parameters::<f64>(model, &model.default_parameters(), columns);
+    let fit = consistent::fit(&id.factor, base, columns, &pi0, &|b| {
+        model.bodies()[b].name.clone()
+    });
+    id.parameters.clone_from(&fit.parameters);
+    id.consistent = Some(fit);
+    id
+}
+
+/// The bodies whose parameters in `id.parameters` are not physically consistent (a
+/// pseudo-inertia with a negative eigenvalue beyond rounding).
+pub fn inconsistent_bodies<'m>(
+    id: &Identified,
+    model: &'m Model,
+    columns: &[Column],
+) -> Vec<&'m str> {
+    let mut out = Vec::new();
+    for (b, body) in model.bodies().iter().enumerate() {
+        let cols: Vec<usize> = columns
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| matches!(c.kind, crate::derive::regressor::ColumnKind::Inertial { body, .. } if body == b))
+            .map(|(j, _)| j)
+            .collect();
+        if cols.len() != 10 {
+            continue;
+        }
+        let p: [f64; 10] = std::array::from_fn(|k| id.parameters[cols[k]]);
+        let scale = p.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if consistent::pseudo_inertia_min_eigenvalue(&p) < -1e-12 * scale.max(1e-300) {
+            out.push(body.name.as_str());
+        }
+    }
+    out
 }
 
 /// The condition number of the column-normalized factor `R` (its columns' norms are the
@@ -472,6 +535,21 @@ impl Identified {
             self.weights,
             self.nominal,
         );
+        if let Some(fit) = &self.consistent {
+            s.push_str(&format!(
+                "# the physically consistent fit (--consistent): weighted residual sums of squares\n\
+                 # of it and of least squares, Newton steps, convergence, smallest eigenvalue of\n\
+                 # each body's pseudo-inertia (consistent fit, least-squares completion)\n\
+                 consistent_rss = {:e}\nleast_squares_rss = {:e}\nconsistent_iterations = {}\nconsistent_converged = {}\n",
+                fit.rss.0, fit.rss.1, fit.iterations, fit.converged
+            ));
+            for (name, a, b) in &fit.min_eigenvalues {
+                s.push_str(&format!(
+                    "# {name}: {a:.3e} / {b:.3e}\n",
+                    name = crate::text::comment_text(name)
+                ));
+            }
+        }
         for (i, name) in self.names.iter().enumerate() {
             let rel = if self.beta[i] != 0.0 {
                 100.0 * self.std[i] / self.beta[i].abs()
@@ -485,11 +563,16 @@ impl Identified {
                 self.std[i],
                 if rel.is_finite() { format!("{rel:.3}") } else { "inf".into() }
             ));
+            if let Some(fit) = &self.consistent {
+                s.push_str(&format!("consistent_value = {:e}\n", fit.beta[i]));
+            }
         }
-        s.push_str(
+        s.push_str(if self.consistent.is_some() {
+            "\n# The physically consistent full parameters: `elgen MODEL --params THIS_FILE` reads them.\n"
+        } else {
             "\n# A full parameter set with these base parameters (the model's own values for the\n\
-             # columns that only act in combinations): `elgen MODEL --params THIS_FILE` reads it.\n",
-        );
+             # columns that only act in combinations): `elgen MODEL --params THIS_FILE` reads it.\n"
+        });
         for (c, v) in self.columns.iter().zip(&self.parameters) {
             s.push_str(&format!(
                 "\n[[parameter]]\ncolumn = {}\nvalue = {v:e}\n",
