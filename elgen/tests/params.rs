@@ -423,8 +423,8 @@ fn rss(
     let b = beta.len();
     let f = &id.factor;
     let mut s = f[b][b] * f[b][b];
-    for i in 0..b {
-        let r: f64 = (i..b).map(|j| f[i][j] * beta[j]).sum::<f64>() - f[i][b];
+    for (i, row) in f.iter().enumerate().take(b) {
+        let r: f64 = (i..b).map(|j| row[j] * beta[j]).sum::<f64>() - row[b];
         s += r * r;
     }
     s

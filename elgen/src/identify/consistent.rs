@@ -203,19 +203,24 @@ fn interior(blocks: &[Block], pi: &[f64]) -> Option<Vec<Mat<f64>>> {
                 let j = unpack(&svec(&cols.map(|c| pi[c])));
                 let llt = j.llt(Side::Lower).ok()?;
                 let l = llt.L();
-                if (0..4).any(|i| !(l[(i, i)] > 0.0) || !l[(i, i)].is_finite()) {
+                if (0..4).any(|i| !positive(l[(i, i)])) {
                     return None;
                 }
                 inverses.push(llt.inverse());
             }
             Block::NonNegative(c) => {
-                if !(pi[*c] > 0.0) {
+                if !positive(pi[*c]) {
                     return None;
                 }
             }
         }
     }
     Some(inverses)
+}
+
+/// Finite and strictly positive (false for NaN).
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
 }
 
 /// `−Σ log det J_b − Σ log π_j`, for a point of [`interior`].
