@@ -25,6 +25,18 @@ fn main() -> Result<(), elgen::Error> {
         .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
         .friction(true)
         .generate()?;
+    // the identification example (docs/identification.md): the simulated robot, on its
+    // secret parameters, and the model identified from its log by `elgen identify`
+    Config::new()
+        .model_as("panda.urdf", "Panda7True")
+        .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
+        .params("identification/panda7_truth.toml")
+        .generate()?;
+    Config::new()
+        .model_as("panda.urdf", "Panda7Identified")
+        .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
+        .params("identification/panda7_identified.toml")
+        .generate()?;
     // the closed-loop scenario of docs/barriers.md: Panda7 with symbolic link masses, an
     // obstacle field, joint, velocity and effort limits (panda_scenario.elgen.toml)
     Config::new()

@@ -8,6 +8,8 @@
 //! | [`Panda`] | `panda.urdf`, finger mimic coupled | 8 |
 //! | [`Panda9`] | `panda.urdf`, finger mimic independent (as Pinocchio) | 9 |
 //! | [`Panda7`] | `panda.urdf`, fingers locked at 0.02 m | 7 |
+//! | [`Panda7True`] | `panda.urdf`, fingers locked, the parameters of `identification/panda7_truth.toml` (the identification example's simulated robot) | 7 |
+//! | [`Panda7Identified`] | `panda.urdf`, fingers locked, the parameters identified from a log of [`Panda7True`] (`identification/panda7_identified.toml`) | 7 |
 //! | [`PandaScenario`] | `panda_scenario.elgen.toml`: `panda.urdf`, fingers locked, symbolic link masses, 35 barriers (table, obstacle balls, joint position and velocity limits) | 7 |
 //! | [`Pendulum`] | `pendulum.elgen.toml` (a point mass, by its Lagrangian) | 1 |
 //! | [`CartPole`] | `cart_pole.elgen.toml` (a point-mass cart and a rigid pole) | 2 |
@@ -54,6 +56,16 @@ pub mod panda9 {
 pub mod panda7 {
     include!(concat!(env!("OUT_DIR"), "/panda7.rs"));
 }
+/// The simulated robot of the identification example: [`Panda7`] on the parameters of
+/// `identification/panda7_truth.toml`.
+pub mod panda7_true {
+    include!(concat!(env!("OUT_DIR"), "/panda7_true.rs"));
+}
+/// [`Panda7`] on the parameters `elgen identify --consistent` found from a log of
+/// [`Panda7True`] (`identification/panda7_identified.toml`).
+pub mod panda7_identified {
+    include!(concat!(env!("OUT_DIR"), "/panda7_identified.rs"));
+}
 /// The Panda arm of the closed-loop scenario (`docs/barriers.md`): fingers locked, link
 /// masses symbolic, the scenario's barriers.
 pub mod panda_scenario {
@@ -84,6 +96,8 @@ pub use two_link_lagrangian::TwoLinkLagrangian;
 
 pub use panda::Panda;
 pub use panda7::Panda7;
+pub use panda7_identified::Panda7Identified;
+pub use panda7_true::Panda7True;
 pub use panda9::Panda9;
 pub use panda_scenario::PandaScenario;
 /// Barriers of `two_link.elgen.toml`: the paper's joint box (eq. 36), its wall as printed
