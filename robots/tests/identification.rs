@@ -10,8 +10,8 @@ mod identification;
 use elgen_robots::{Panda7Identified, Panda7True};
 use elgen_runtime::{Dynamics, Vector};
 use identification::{
-    identify, model_error, options, reference, robot_log, track, tracking_duration, tracking_error,
-    Which, CONTROL_PERIOD, NOISE,
+    identify, model_error, options, reference, robot_log, robot_position_log, track,
+    tracking_duration, tracking_error, Which, CONTROL_PERIOD, NOISE,
 };
 
 /// The committed `identification/panda7_identified.toml` (from which `Panda7Identified`
@@ -99,4 +99,42 @@ fn nftsm_tracks_on_the_identified_model() {
         truth <= identified,
         "true {truth:.3e} > identified {identified:.3e}"
     );
+}
+
+/// A positions-only log (`t`, quantized `q`, `τ`): `elgen identify` differentiates the
+/// positions (Savitzky–Golay) and the identified model still predicts the true torques
+/// along the tracking reference better than one noisy measurement.
+#[test]
+fn positions_only_log_identifies() {
+    let dir = std::env::temp_dir().join(format!("elgen_identification_q_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let toml = identify(
+        std::path::Path::new("panda7_q_log.csv"),
+        &robot_position_log(),
+    );
+    let file = dir.join("identified.toml");
+    std::fs::write(&file, &toml).unwrap();
+    let (model, _) = elgen::load_model(
+        &elgen_robots::path("panda.urdf"),
+        &options().with_params(&file),
+    )
+    .expect("the parameters load");
+    std::fs::remove_dir_all(&dir).ok();
+    let numeric = elgen::derive::numeric::Numeric::new(&model);
+    let truth = Panda7True::default();
+    let steps = (tracking_duration() / CONTROL_PERIOD) as usize;
+    let mut sum = 0.0;
+    for k in 0..steps {
+        let r = reference(k as f64 * CONTROL_PERIOD);
+        let tau = numeric.inverse_dynamics(r.q.as_slice(), r.qd.as_slice(), r.qdd.as_slice());
+        sum += (Vector::<7>::from_column_slice(&tau) - truth.inverse_dynamics(&r.q, &r.qd, &r.qdd))
+            .norm_squared();
+    }
+    let rms = (sum / steps as f64).sqrt();
+    let sigma = Vector::<7>::from(NOISE).norm();
+    assert!(
+        rms < sigma,
+        "positions-only identification: torque error {rms:.3e} N m RMS ≥ ‖σ‖ = {sigma:.3e}"
+    );
+    eprintln!("positions-only identification: torque error {rms:.3e} N m RMS");
 }

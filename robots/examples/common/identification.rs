@@ -129,6 +129,33 @@ pub fn robot_log() -> String {
     s
 }
 
+/// [`robot_log`] as a robot without velocity or acceleration sensing logs it: `t`,
+/// `q1…` (quantized to an encoder's 2⁻¹⁹ rad, about 1.2e-5 rad) and `tau1…` only, for
+/// `elgen identify` to differentiate.
+pub fn robot_position_log() -> String {
+    let quantum = 2.0 * PI / f64::from(1u32 << 19);
+    let mut s = String::from("t");
+    for p in ["q", "tau"] {
+        for i in 1..=7 {
+            s.push_str(&format!(",{p}{i}"));
+        }
+    }
+    s.push('\n');
+    for line in robot_log().lines().skip(1) {
+        let fields: Vec<&str> = line.split(',').collect();
+        s.push_str(fields[0]);
+        for f in &fields[1..8] {
+            let q: f64 = f.parse().expect("a number");
+            s.push_str(&format!(",{:e}", (q / quantum).round() * quantum));
+        }
+        for f in &fields[22..29] {
+            s.push_str(&format!(",{f}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// The identification `elgen identify … --consistent` runs, on the log `text` (named
 /// `file` in messages and in the output): the TOML it writes.
 pub fn identify(file: &Path, text: &str) -> String {
