@@ -81,6 +81,9 @@ pub struct Samples {
     pub tau: Vec<Vec<f64>>,
     /// Columns of the log that were not used (reported).
     pub ignored_columns: Vec<String>,
+    /// For a positions-only log, the Savitzky–Golay window its velocities and
+    /// accelerations were differentiated with.
+    pub differentiated: Option<usize>,
 }
 
 impl Samples {
@@ -313,6 +316,7 @@ fn differentiate(
         out.tau
             .push((0..n).map(|i| apply(&weights[0], &s.tau, k, i)).collect());
     }
+    out.differentiated = Some(window);
     *s = out;
     Ok(())
 }

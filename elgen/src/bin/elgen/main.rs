@@ -696,6 +696,13 @@ fn identify(
             one_line(&samples.ignored_columns.join(", "))
         );
     }
+    if let Some(window) = samples.differentiated {
+        tell!(
+            "elgen: {}: positions only: velocities and accelerations by Savitzky–Golay differentiation ({window} samples, degree 4), torques smoothed alike; {} samples kept",
+            log.display(),
+            samples.len()
+        );
+    }
     let columns = regressor::columns(&model, friction);
     let base = base_parameters(&model, &columns)?;
     let id = with_progress("identifying", |stage| {
