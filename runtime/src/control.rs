@@ -90,6 +90,7 @@ impl<const N: usize> NominalState<N> {
     ///
     /// # Errors
     /// As [`NominalState::evaluate`].
+    #[inline]
     pub fn evaluate_warm<D: Dynamics<N> + ?Sized>(
         model: &D,
         q: &Vector<N>,
@@ -102,7 +103,7 @@ impl<const N: usize> NominalState<N> {
             });
         }
         let terms = model.terms(q, qd);
-        if !terms.mass_matrix.iter().all(|x| x.is_finite())
+        if !crate::math::all_finite_slice(terms.mass_matrix.as_slice())
             || !all_finite(&terms.coriolis_times_qd)
             || !all_finite(&terms.gravity)
         {
@@ -110,14 +111,15 @@ impl<const N: usize> NominalState<N> {
                 what: "nominal model terms",
             });
         }
-        let cholesky =
-            terms
-                .mass_matrix
-                .cholesky()
-                .ok_or_else(|| ControlError::NotPositiveDefinite {
-                    q: q.iter().copied().collect(),
-                })?;
-        let drift = -cholesky.solve(&(terms.coriolis_times_qd + terms.gravity));
+        // nalgebra's factorization and solve, the same bits, without its generic views
+        let Some(l) = crate::math::cholesky_factor(&terms.mass_matrix) else {
+            return Err(ControlError::NotPositiveDefinite {
+                q: q.iter().copied().collect(),
+            });
+        };
+        let drift =
+            -crate::math::cholesky_solve_factor(&l, &(terms.coriolis_times_qd + terms.gravity));
+        let cholesky = Cholesky::pack_dirty(l);
         let m = &terms.mass_matrix;
         let lmin = if N <= 2 {
             min_eigenvalue_spd(m) - cholesky_certificate_margin(m)
@@ -137,9 +139,10 @@ impl<const N: usize> NominalState<N> {
         })
     }
 
-    /// `M0⁻¹ v` through the Cholesky factor.
+    /// `M0⁻¹ v` through the Cholesky factor (the bits of `self.cholesky.solve(v)`).
+    #[inline]
     pub fn solve(&self, v: &Vector<N>) -> Vector<N> {
-        self.cholesky.solve(v)
+        crate::math::cholesky_solve_factor(self.cholesky.l_dirty(), v)
     }
 
     /// Assumption 1's bound `ρ = ‖M0⁻¹‖₂ (b0 + b1‖q‖ + b2‖q̇‖)` on `‖d(t, x)‖`.
@@ -186,8 +189,9 @@ pub fn sat(x: f64) -> f64 {
     x.clamp(-1.0, 1.0)
 }
 
+#[inline]
 pub(crate) fn all_finite<const N: usize>(v: &Vector<N>) -> bool {
-    v.iter().all(|x| x.is_finite())
+    crate::math::all_finite_slice(v.as_slice())
 }
 
 /// Output of one evaluation of a tracking controller.

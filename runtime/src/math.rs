@@ -205,6 +205,14 @@ pub fn fma(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// True when every entry of `v` is finite, as `v.iter().all(|x| x.is_finite())` but over
+/// the slice without an exit per entry (a reduction LLVM vectorizes; nalgebra's matrix
+/// iterator costs several times more per entry).
+#[inline]
+pub(crate) fn all_finite_slice(v: &[f64]) -> bool {
+    !v.iter().fold(false, |bad, x| bad | !x.is_finite())
+}
+
 /// The previous tick's estimate of the eigenvector of `λ_min(M0)`, the warm start of
 /// [`min_eigenvalue_certified`]. [`Default`] (zero) means "none": the routine then starts
 /// from a fixed vector.
@@ -314,7 +322,7 @@ pub fn min_eigenvalue_certified<const N: usize>(
         x = y / yy.sqrt();
         if (theta_prev - theta).abs() <= MIN_EIG_RTOL * theta {
             let sigma = theta * (1.0 - MIN_EIG_RTOL);
-            if cholesky_shifted(m, sigma).is_some() {
+            if cholesky_shifted_exists(m, sigma) {
                 warm.v = x;
                 return sigma - delta;
             }
@@ -482,6 +490,103 @@ pub fn cholesky_solve<const N: usize>(m: &mut Matrix<N>, b: Vector<N>) -> Option
     Some(x)
 }
 
+/// Whether `M − σI` has a Cholesky factor (lower triangle of `M` read; every pivot positive
+/// and finite): the operations of [`cholesky_shifted`] in the same order, so the same
+/// answer, with the factor kept row by row on the stack and not returned.
+#[allow(clippy::needless_range_loop)] // the order of the operations is the point
+fn cholesky_shifted_exists<const N: usize>(m: &Matrix<N>, sigma: f64) -> bool {
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..N {
+        let mut d = m[(j, j)] - sigma;
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        for i in j + 1..N {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / d;
+        }
+    }
+    true
+}
+
+/// The Cholesky factor of `m` exactly as nalgebra's `Cholesky::new` computes it (0.34: for
+/// each column `j`, `col_j[j..] += (−l_jk) col_k[j..]` for `k < j`, then the square root of
+/// the pivot and a division of the column below it), so the same bits, without its
+/// generic views; the upper triangle keeps `m`'s entries, as nalgebra leaves it (pack it
+/// with `Cholesky::pack_dirty`). `None` when a pivot is not positive (or NaN), as
+/// nalgebra.
+#[inline]
+pub(crate) fn cholesky_factor<const N: usize>(m: &Matrix<N>) -> Option<Matrix<N>> {
+    let mut l = *m;
+    for j in 0..N {
+        for k in 0..j {
+            let factor = -l[(j, k)];
+            for i in j..N {
+                l[(i, j)] += factor * l[(i, k)];
+            }
+        }
+        let d = l[(j, j)];
+        if !(d > 0.0) {
+            return None;
+        }
+        let d = d.sqrt();
+        l[(j, j)] = d;
+        for i in j + 1..N {
+            l[(i, j)] /= d;
+        }
+    }
+    Some(l)
+}
+
+/// `M⁻¹ b` for the Cholesky factor `l` of `M` (lower triangle read) exactly as nalgebra's
+/// `Cholesky::solve` computes it (0.34): forward substitution by columns (`x_i = b_i / l_ii`,
+/// then `b_r −= x_i l_ri` below), back substitution by dot products accumulated from `0`
+/// (eight partial sums per eight entries, as nalgebra's `dot`, the rest in order), so the
+/// same bits without the generic views.
+#[inline]
+pub(crate) fn cholesky_solve_factor<const N: usize>(l: &Matrix<N>, b: &Vector<N>) -> Vector<N> {
+    let mut x = *b;
+    for i in 0..N {
+        let c = x[i] / l[(i, i)];
+        x[i] = c;
+        let a = -c;
+        for r in i + 1..N {
+            x[r] += a * l[(r, i)];
+        }
+    }
+    for i in (0..N).rev() {
+        let mut p = i + 1;
+        // nalgebra starts from `0` and adds its eight partial sums (`0` for fewer than
+        // eight entries) before the rest
+        let mut res = 0.0f64;
+        if N - p >= 8 {
+            let mut acc = [0.0f64; 8];
+            while N - p >= 8 {
+                for (t, a) in acc.iter_mut().enumerate() {
+                    *a += l[(p + t, i)] * x[p + t];
+                }
+                p += 8;
+            }
+            res += acc[0] + acc[4];
+            res += acc[1] + acc[5];
+            res += acc[2] + acc[6];
+            res += acc[3] + acc[7];
+        }
+        for k in p..N {
+            res += l[(k, i)] * x[k];
+        }
+        x[i] = (x[i] - res) / l[(i, i)];
+    }
+    x
+}
+
 /// Lower Cholesky factor of `M − σI` (lower triangle of `M` read), `None` unless every
 /// pivot is positive and finite.
 fn cholesky_shifted<const N: usize>(m: &Matrix<N>, sigma: f64) -> Option<Matrix<N>> {
@@ -583,6 +688,54 @@ mod tests {
         min_eigenvalue_lower_bound, min_eigenvalue_spd, MinEigenWarmStart, MIN_EIG_RTOL,
     };
     use crate::dynamics::{Matrix, Vector};
+
+    /// `cholesky_factor` and `cholesky_solve_factor` give nalgebra's bits (sizes on both
+    /// sides of its eight-way dot product), and refuse what nalgebra refuses.
+    #[test]
+    fn cholesky_is_nalgebras_bit_for_bit() {
+        fn check<const N: usize>(seed: &mut u64) {
+            let mut rnd = || {
+                *seed ^= *seed << 13;
+                *seed ^= *seed >> 7;
+                *seed ^= *seed << 17;
+                (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            for case in 0..200 {
+                let a = Matrix::<N>::from_fn(|_, _| rnd());
+                let mut m = a * a.transpose();
+                if case % 4 == 0 {
+                    // indefinite: both refuse
+                    m[(N - 1, N - 1)] = -1.0;
+                    assert!(super::cholesky_factor(&m).is_none());
+                    assert!(m.cholesky().is_none());
+                    continue;
+                }
+                for i in 0..N {
+                    m[(i, i)] += 1e-3 * (1.0 + case as f64);
+                }
+                let b = Vector::<N>::from_fn(|_, _| rnd() * 10.0);
+                let c = m.cholesky().expect("SPD");
+                let l = super::cholesky_factor(&m).expect("SPD");
+                let same =
+                    |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(
+                    same(l.as_slice(), c.l_dirty().as_slice()),
+                    "factor, N = {N}"
+                );
+                let x = super::cholesky_solve_factor(&l, &b);
+                assert!(same(x.as_slice(), c.solve(&b).as_slice()), "solve, N = {N}");
+            }
+        }
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        check::<1>(&mut seed);
+        check::<2>(&mut seed);
+        check::<3>(&mut seed);
+        check::<7>(&mut seed);
+        check::<8>(&mut seed);
+        check::<9>(&mut seed);
+        check::<12>(&mut seed);
+        check::<17>(&mut seed);
+    }
 
     #[test]
     fn agrees_with_std_to_an_ulp() {

@@ -171,8 +171,13 @@ impl<const N: usize> SlidingModeLaw<N> for NftsmLaw<N> {
     fn surface_term(&self, i: usize, e1: f64, e2: f64) -> (f64, f64) {
         let g = &self.gains;
         let a1 = e1.abs();
+        // `γ1 = 2` (the paper's) makes the power `|ε1|¹`: `x` itself, without the call (the
+        // exact result, which glibc's `pow` returns too: the same bits, checked on 2·10⁷
+        // random doubles and every power of two ± 2 ulps)
         let p1 = if a1 == 0.0 {
             0.0
+        } else if self.g1m1[i] == 1.0 {
+            a1
         } else {
             a1.powf(self.g1m1[i])
         };

@@ -341,7 +341,7 @@ pub fn project<const N: usize>(
             active[q] = usize::MAX;
             mult[q] = 0.0;
         }
-        if !x.iter().all(|v| v.is_finite()) {
+        if !crate::control::all_finite(&x) {
             return Err(ActiveSetError::NonFinite);
         }
     }

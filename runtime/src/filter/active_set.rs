@@ -47,7 +47,7 @@ pub(super) fn solve<const N: usize>(
     let lim = limits.as_ref().map(|l| (&l.lower, &l.upper));
     let sol = crate::qp::project(tau, rows, shift, lim, Some(warm))?;
     let u = limits.map_or(sol.u, |l| l.clamp(&sol.u));
-    if !u.iter().all(|x| x.is_finite()) {
+    if !crate::control::all_finite(&u) {
         return Err(ActiveSetError::NonFinite);
     }
     Ok(u)

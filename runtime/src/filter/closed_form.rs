@@ -13,7 +13,7 @@ pub(super) fn one_constraint<const N: usize>(
     let aa = a.norm_squared();
     let violation = -(a.dot(tau) + b);
     let u = tau + a * (violation / aa);
-    (aa > 0.0 && u.iter().all(|x| x.is_finite())).then_some(u)
+    (aa > 0.0 && crate::control::all_finite(&u)).then_some(u)
 }
 
 /// The exact solution for two conditions, by enumerating the active sets (KKT conditions
@@ -29,7 +29,7 @@ pub(super) fn two_constraints<const N: usize>(
     let (v1, v2) = (-(a1.dot(tau) + b1), -(a2.dot(tau) + b2));
     let (g11, g12, g22) = (a1.norm_squared(), a1.dot(&a2), a2.norm_squared());
     let tol = |b: f64| tolerance * (1.0 + b.abs());
-    let ok = |u: &Vector<N>| u.iter().all(|x| x.is_finite());
+    let ok = |u: &Vector<N>| crate::control::all_finite(u);
     // one constraint active
     if v1 > 0.0 && g11 > 0.0 {
         let u = tau + a1 * (v1 / g11);

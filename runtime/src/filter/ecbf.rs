@@ -77,36 +77,41 @@ impl EcbfGains {
 /// `qd`, tightened by `‖∇h‖ rho` (pass `rho = 0` for the paper's filter), as
 /// `(g, b, h, L_f h)` with `a = M0⁻¹ g` (`g = ∇h`, or `∂h/∂q̇` for relative degree 1)
 /// left to the caller: the margin at a torque `τ` is `g · (M0⁻¹ τ) + b`, one solve for all
-/// conditions, and `a` is needed only when the filter solves. The caller has checked
-/// that the terms' relative degree is the gains'.
+/// conditions, and `a` is needed only when the filter solves. `None` when the terms'
+/// relative degree is not the gains'.
+#[inline(always)]
 pub(super) fn condition<const N: usize>(
-    terms: BarrierTerms<N>,
+    terms: &BarrierTerms<N>,
     gains: &EcbfGains,
     nominal: &NominalState<N>,
     qd: &Vector<N>,
     rho: f64,
-) -> (Vector<N>, f64, f64, f64) {
-    match terms {
-        BarrierTerms::Position {
-            h,
-            gradient,
-            curvature,
-        } => {
+) -> Option<(Vector<N>, f64, f64, f64)> {
+    match (terms, gains.k1) {
+        (
+            BarrierTerms::Position {
+                h,
+                gradient,
+                curvature,
+            },
+            Some(k1),
+        ) => {
             let lf_h = gradient.dot(qd);
             let lf2_h = curvature + gradient.dot(&nominal.drift);
-            let k1 = gains.k1.unwrap_or(0.0);
-            let b = lf2_h + gains.k0 * h + k1 * lf_h - tightening(&gradient, rho);
-            (gradient, b, h, lf_h)
+            let b = lf2_h + gains.k0 * h + k1 * lf_h - tightening(gradient, rho);
+            Some((*gradient, b, *h, lf_h))
         }
-        BarrierTerms::Velocity { h, dh_dq, dh_dqd } => {
+        (BarrierTerms::Velocity { h, dh_dq, dh_dqd }, None) => {
             let lf_h = dh_dq.dot(qd) + dh_dqd.dot(&nominal.drift);
-            let b = lf_h + gains.k0 * h - tightening(&dh_dqd, rho);
-            (dh_dqd, b, h, lf_h)
+            let b = lf_h + gains.k0 * h - tightening(dh_dqd, rho);
+            Some((*dh_dqd, b, *h, lf_h))
         }
+        _ => None,
     }
 }
 
 /// The robust tightening `‖g‖ rho`, exactly `0` without a bound (`rho = 0`, no norm).
+#[inline(always)]
 fn tightening<const N: usize>(g: &Vector<N>, rho: f64) -> f64 {
     if rho == 0.0 {
         0.0

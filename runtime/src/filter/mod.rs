@@ -63,7 +63,7 @@ pub use ecbf::EcbfGains;
 pub use settings::{Backend, FilterError, FilterSettings, Metric, TorqueLimits};
 
 use crate::barrier::{Barrier, BarrierGroup, BarrierTerms};
-use crate::control::NominalState;
+use crate::control::{all_finite, NominalState};
 use crate::dynamics::Vector;
 use crate::qp::{ActiveSetError, WarmStart};
 use clarabel_qp::ClarabelQp;
@@ -149,7 +149,6 @@ enum Source<const N: usize> {
     One(Box<dyn Barrier<N> + Send + Sync>),
     Group {
         group: Box<dyn BarrierGroup<N> + Send + Sync>,
-        first: usize,
         rows: usize,
     },
 }
@@ -207,6 +206,74 @@ pub struct SafetyFilter<const N: usize> {
     report: Vec<ConstraintReport>,
     qp: Option<Box<ClarabelQp<N>>>,
     qp_setups: usize,
+}
+
+/// What every row's condition on one tick depends on besides its own terms.
+struct RowContext<'a, const N: usize> {
+    nominal: &'a NominalState<N>,
+    qd: &'a Vector<N>,
+    tau: &'a Vector<N>,
+    /// `M0⁻¹ τ` (unused when `eager`).
+    x: &'a Vector<N>,
+    rho: f64,
+    /// Whether `a_i = M0⁻¹ g_i` is solved at once (one or two rows).
+    eager: bool,
+}
+
+impl<const N: usize> RowContext<'_, N> {
+    /// One row's condition from its `terms` and `gains`: `g_i` into `grad`, `b_i` (and with
+    /// `eager` `a_i`) into `row`, the report's `h`, `L_f h` and margin into `report`.
+    /// Returns (all values finite and the terms' degree the gains', margin ≥ 0). Terms
+    /// that are not finite or of the wrong degree leave a zero row and the report as it
+    /// was. Non-finite terms need no check of their own: any non-finite entry makes `b`
+    /// non-finite (`b` sums `k0 h`, the curvature, `g · F` and `g · q̇`, or `∂h/∂q · q̇`,
+    /// `∂h/∂q̇ · F` and `k0 h`, with `F`, `q̇` finite and `k0 > 0`, and a product or sum
+    /// with an infinity or NaN is never finite), so they are looked at only when `b` is.
+    #[inline(always)]
+    fn assemble(
+        &self,
+        terms: &BarrierTerms<N>,
+        gains: &EcbfGains,
+        row: &mut (Vector<N>, f64),
+        grad: &mut Vector<N>,
+        report: &mut ConstraintReport,
+    ) -> (bool, bool) {
+        let Some((g, b, h, lf_h)) = ecbf::condition(terms, gains, self.nominal, self.qd, self.rho)
+        else {
+            *grad = Vector::zeros();
+            *row = (Vector::zeros(), 0.0);
+            return (false, true);
+        };
+        let mut ok = true;
+        if !b.is_finite() {
+            ok = false;
+            if !terms.is_finite() {
+                *grad = Vector::zeros();
+                *row = (Vector::zeros(), 0.0);
+                return (false, true);
+            }
+        }
+        let margin = if self.eager {
+            let a = self.nominal.solve(&g);
+            if !all_finite(&a) {
+                ok = false;
+            }
+            row.0 = a;
+            a.dot(self.tau) + b
+        } else {
+            g.dot(self.x) + b
+        };
+        *grad = g;
+        row.1 = b;
+        *report = ConstraintReport {
+            h,
+            lf_h,
+            nominal_margin: margin,
+            active: false,
+            slack: 0.0,
+        };
+        (ok, margin >= 0.0)
+    }
 }
 
 impl<const N: usize> std::fmt::Debug for SafetyFilter<N> {
@@ -299,7 +366,6 @@ impl<const N: usize> SafetyFilter<N> {
         }
         self.sources.push(Source::Group {
             group: Box::new(group),
-            first: self.gains.len(),
             rows: n,
         });
         self.push_rows(gains);
@@ -377,7 +443,7 @@ impl<const N: usize> SafetyFilter<N> {
             this.fallback(tau_nominal, limits)
         };
         // Checked after the barriers are evaluated, so that the report is current.
-        let bad_input = !tau_nominal.iter().all(|x| x.is_finite()) || !rho.is_finite();
+        let bad_input = !all_finite(tau_nominal) || !rho.is_finite();
         let rho = if self.settings.robust {
             rho.max(0.0)
         } else {
@@ -394,57 +460,45 @@ impl<const N: usize> SafetyFilter<N> {
         } else {
             nominal.solve(tau_nominal)
         };
+        let ctx = RowContext {
+            nominal,
+            qd,
+            tau: tau_nominal,
+            x: &x,
+            rho,
+            eager,
+        };
         let mut all_ok = true;
         let mut feasible_nominal = true;
-        let mut row = |i: usize, terms: BarrierTerms<N>| {
-            let gains = &self.gains[i];
-            if !terms.is_finite() || terms.relative_degree() != gains.relative_degree() {
-                all_ok = false;
-                self.grads[i] = Vector::zeros();
-                self.rows[i] = (Vector::zeros(), 0.0);
-                return;
-            }
-            let (g, b, h, lf_h) = ecbf::condition(terms, gains, nominal, qd, rho);
-            if !b.is_finite() {
-                all_ok = false;
-            }
-            let margin = if eager {
-                let a = nominal.solve(&g);
-                if !a.iter().all(|x| x.is_finite()) {
-                    all_ok = false;
-                }
-                self.rows[i].0 = a;
-                a.dot(tau_nominal) + b
-            } else {
-                g.dot(&x) + b
-            };
-            feasible_nominal &= margin >= 0.0;
-            self.grads[i] = g;
-            self.rows[i].1 = b;
-            self.report[i] = ConstraintReport {
-                h,
-                lf_h,
-                nominal_margin: margin,
-                active: false,
-                slack: 0.0,
-            };
-        };
-        let mut i = 0;
+        let mut first = 0;
         for source in &self.sources {
+            let n = source.rows();
+            let end = first + n;
+            let rows = self.rows[first..end]
+                .iter_mut()
+                .zip(&mut self.grads[first..end])
+                .zip(&mut self.report[first..end])
+                .zip(&self.gains[first..end]);
             match source {
                 Source::One(barrier) => {
-                    row(i, barrier.terms(q, qd));
-                    i += 1;
+                    let terms = barrier.terms(q, qd);
+                    for (((r, g), rep), gains) in rows {
+                        let (ok, feasible) = ctx.assemble(&terms, gains, r, g, rep);
+                        all_ok &= ok;
+                        feasible_nominal &= feasible;
+                    }
                 }
-                Source::Group { group, first, rows } => {
-                    let terms = &mut self.terms[*first..*first + *rows];
+                Source::Group { group, .. } => {
+                    let terms = &mut self.terms[first..end];
                     group.terms_into(q, qd, terms);
-                    for &t in terms.iter() {
-                        row(i, t);
-                        i += 1;
+                    for ((((r, g), rep), gains), t) in rows.zip(terms.iter()) {
+                        let (ok, feasible) = ctx.assemble(t, gains, r, g, rep);
+                        all_ok &= ok;
+                        feasible_nominal &= feasible;
                     }
                 }
             }
+            first = end;
         }
         if !all_ok || bad_input {
             return fallback(self);
@@ -584,9 +638,7 @@ impl<const N: usize> SafetyFilter<N> {
                 *a = nominal.solve(g);
             }
         }
-        self.rows
-            .iter()
-            .all(|(a, _)| a.iter().all(|x| x.is_finite()))
+        self.rows.iter().all(|(a, _)| all_finite(a))
     }
 
     /// The active-set path: the conditions tightened by the rounding margin
