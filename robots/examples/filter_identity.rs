@@ -174,7 +174,11 @@ fn case<D, P, T, F, const N: usize>(
             for i in 0..N {
                 tau[i] += scale * 10.0 * rng.next();
             }
-            let rho = if j % 2 == 0 { c.rho } else { 30.0 * rng.next().abs() };
+            let rho = if j % 2 == 0 {
+                c.rho
+            } else {
+                30.0 * rng.next().abs()
+            };
             let o = f.filter(&ns, &q, &qd, &tau, rho);
             let _ = write!(out, "{name} rand {k} {j}");
             filter_record(out, &f, &o);
@@ -247,9 +251,18 @@ fn main() {
         (false, Backend::Auto, Metric::Torque, "two_link"),
         (true, Backend::Auto, Metric::Torque, "two_link_robust"),
         (false, Backend::Auto, Metric::Acceleration, "two_link_accel"),
-        (false, Backend::Clarabel, Metric::Torque, "two_link_clarabel"),
+        (
+            false,
+            Backend::Clarabel,
+            Metric::Torque,
+            "two_link_clarabel",
+        ),
     ] {
-        let duration = if backend == Backend::Clarabel { 2.0 } else { 10.0 };
+        let duration = if backend == Backend::Clarabel {
+            2.0
+        } else {
+            10.0
+        };
         case(
             &mut out,
             name,
@@ -268,10 +281,26 @@ fn main() {
         (false, Backend::Auto, Metric::Torque, false, "panda16"),
         (false, Backend::Auto, Metric::Torque, true, "panda48"),
         (true, Backend::Auto, Metric::Torque, true, "panda48_robust"),
-        (false, Backend::Auto, Metric::Acceleration, true, "panda48_accel"),
-        (false, Backend::Clarabel, Metric::Torque, false, "panda16_clarabel"),
+        (
+            false,
+            Backend::Auto,
+            Metric::Acceleration,
+            true,
+            "panda48_accel",
+        ),
+        (
+            false,
+            Backend::Clarabel,
+            Metric::Torque,
+            false,
+            "panda16_clarabel",
+        ),
     ] {
-        let duration = if backend == Backend::Clarabel { 3.0 } else { 10.0 };
+        let duration = if backend == Backend::Clarabel {
+            3.0
+        } else {
+            10.0
+        };
         let gains = if robust {
             NftsmGains::paper()
         } else {
