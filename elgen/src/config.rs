@@ -60,6 +60,7 @@ pub struct Config {
     strict: bool,
     regressor: bool,
     friction: bool,
+    form: crate::emit::tree::Form,
 }
 
 impl Default for Config {
@@ -81,6 +82,7 @@ impl Config {
             strict: false,
             regressor: false,
             friction: false,
+            form: crate::emit::tree::Form::Auto,
         }
     }
 
@@ -154,6 +156,16 @@ impl Config {
         self
     }
 
+    /// The form of a kinematic tree's dynamics (default
+    /// [`Form::Auto`](crate::emit::tree::Form::Auto): straight-line code below
+    /// [`ROLLED_MIN_DOF`](crate::emit::tree::ROLLED_MIN_DOF) coordinates, the table-driven
+    /// rolled form from there on; `Form::Unrolled` and `Form::Rolled` force one). A system
+    /// given by its Lagrangian is always straight-line code.
+    pub fn form(&mut self, form: crate::emit::tree::Form) -> &mut Self {
+        self.form = form;
+        self
+    }
+
     /// Largest input file read, in bytes (default
     /// [`DEFAULT_MAX_INPUT_BYTES`](crate::input::DEFAULT_MAX_INPUT_BYTES), 64 MiB).
     pub fn max_input_bytes(&mut self, bytes: u64) -> &mut Self {
@@ -177,6 +189,7 @@ impl Config {
                     runtime_path: self.runtime_path.clone(),
                     regressor: self.regressor,
                     friction: self.friction,
+                    form: self.form,
                     ..Request::file(path)
                 })?)
             })

@@ -346,6 +346,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
         source: Some(format!("#[derive(EulerLagrange)] on {}", spec.type_name)),
         regressor: false,
         friction: false,
+        form: crate::emit::tree::Form::Auto,
     })?;
     Ok(Expansion {
         tokens: g.tokens,

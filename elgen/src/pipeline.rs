@@ -18,6 +18,7 @@ use crate::barrier::{derive_barriers, BarrierError, BarrierSpec, SymbolicBarrier
 use crate::derive::derive_all;
 use crate::derive::symbolic::{Output, SymbolicDynamics};
 use crate::description::{read_any, Description, LoadInfo};
+use crate::emit::tree::Form;
 use crate::emit::{barrier::barrier_tokens, dynamics_tokens_with, fnv1a, render, EmitOptions};
 use crate::model::error::ModelError;
 use crate::model::options::ModelOptions;
@@ -102,6 +103,9 @@ pub struct Request {
     pub regressor: bool,
     /// With the regressor: armature, viscous and Coulomb friction columns.
     pub friction: bool,
+    /// Straight-line or table-driven dynamics for a kinematic tree
+    /// ([`crate::emit::tree::Form`]; default: by size).
+    pub form: Form,
 }
 
 impl Request {
@@ -118,6 +122,7 @@ impl Request {
             source: None,
             regressor: false,
             friction: false,
+            form: Form::Auto,
         }
     }
 }
@@ -152,13 +157,30 @@ pub struct Generated {
     pub warnings: Vec<String>,
     /// The regressor, when [`Request::regressor`] asked for it.
     pub regressor: Option<crate::derive::regressor::SymbolicRegressor>,
+    /// Whether the dynamics are in the rolled form ([`crate::emit::tree`]); then
+    /// [`Generated::op_counts`] is empty (nothing is derived symbolically).
+    pub rolled: bool,
+    /// The form in one sentence ([`crate::emit::tree::form_note`]).
+    pub form_note: String,
 }
 
 impl Generated {
     /// The formatted Rust source, header first (what `Config` and the CLI write; the
     /// derive macro hands the tokens to rustc as they are).
+    ///
+    /// In the rolled form a second comment line after the header names the form.
     pub fn code(&self) -> String {
-        render(&self.emit_options, &self.tokens)
+        let code = render(&self.emit_options, &self.tokens);
+        if !self.rolled {
+            return code;
+        }
+        let at = code.find('\n').map_or(code.len(), |i| i + 1);
+        format!(
+            "{}// elgen: {}.\n{}",
+            &code[..at],
+            crate::text::comment_text(&self.form_note),
+            &code[at..]
+        )
     }
 }
 
@@ -350,7 +372,12 @@ pub fn run_with_progress(
             file: file.unwrap_or_default(),
         });
     }
-    let sd: SymbolicDynamics = crate::derive::derive_all_with(&model, stage)?;
+    let rolled = request.form.rolled_for(&model);
+    let sd: Option<SymbolicDynamics> = if rolled {
+        None
+    } else {
+        Some(crate::derive::derive_all_with(&model, stage)?)
+    };
     stage("barriers");
     let mut warnings: Vec<String> = model.warnings.iter().map(|w| w.to_string()).collect();
     let (barrier_specs, sb) = barriers(&model, description.as_ref(), &mut warnings)?;
@@ -374,21 +401,29 @@ pub fn run_with_progress(
         define_struct: request.define_struct,
         define_default: request.define_default,
     };
-    stage("counting the statements to emit");
-    let statements = crate::emit::statement_count(&sd);
-    let limit = crate::emit::statement_limit();
-    if statements > limit {
-        return Err(Error::Model(ModelError::TooLarge {
-            model: crate::text::comment_text(&model.name),
-            reason: format!(
-                "its generated dynamics would have about {statements} statements, more than \
-                 the {limit} elgen emits (the budget, set by the environment variable {}: \
-                 emission holds about 3 KB a statement; rustc would take hours on such a file)",
-                crate::emit::STATEMENT_LIMIT_VAR
-            ),
-        }));
-    }
-    let mut tokens = dynamics_tokens_with(&model, &sd, &emit_options, stage);
+    let mut tokens = match &sd {
+        Some(sd) => {
+            stage("counting the statements to emit");
+            let statements = crate::emit::statement_count(sd);
+            let limit = crate::emit::statement_limit();
+            if statements > limit {
+                return Err(Error::Model(ModelError::TooLarge {
+                    model: crate::text::comment_text(&model.name),
+                    reason: format!(
+                        "its generated dynamics would have about {statements} statements, more than \
+                         the {limit} elgen emits (the budget, set by the environment variable {}: \
+                         emission holds about 3 KB a statement; rustc would take hours on such a file)",
+                        crate::emit::STATEMENT_LIMIT_VAR
+                    ),
+                }));
+            }
+            dynamics_tokens_with(&model, sd, &emit_options, stage)
+        }
+        None => {
+            stage("emit the tables");
+            crate::emit::rolled_dynamics_tokens(&model, &emit_options)
+        }
+    };
     if let Some(sb) = &sb {
         stage("emit barriers");
         tokens.extend(barrier_tokens(&model, sb, &emit_options));
@@ -407,7 +442,11 @@ pub fn run_with_progress(
         None
     };
     stage("operation counts");
-    let op_counts = Output::ALL.iter().map(|&o| (o, sd.op_count(o))).collect();
+    let op_counts = match &sd {
+        Some(sd) => Output::ALL.iter().map(|&o| (o, sd.op_count(o))).collect(),
+        None => Vec::new(),
+    };
+    let form_note = crate::emit::tree::form_note(&model, request.form);
     Ok(Generated {
         file_name: format!("{}.rs", crate::naming::snake_case(&type_name)),
         type_name,
@@ -418,6 +457,8 @@ pub fn run_with_progress(
         barriers: barrier_specs,
         warnings,
         regressor,
+        rolled,
+        form_note,
         model,
         info,
         description,

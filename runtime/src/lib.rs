@@ -33,6 +33,7 @@ pub mod reference;
 pub mod scenarios;
 pub mod sim;
 pub mod sliding_mode;
+pub mod tree;
 
 pub use barrier::{Barrier, BarrierGroup, BarrierTerms, JointBox, RelativeDegree};
 pub use control::{

@@ -102,6 +102,18 @@ struct GenerateArgs {
     runtime: Option<PathBuf>,
     #[command(flatten)]
     regressor: RegressorArgs,
+    /// Form of a kinematic tree's dynamics: straight-line code (unrolled), constant
+    /// tables and the runtime's recursive algorithms (rolled), or by size (auto: rolled
+    /// from 17 coordinates on).
+    #[arg(long, value_enum, default_value = "auto")]
+    form: FormArg,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy)]
+enum FormArg {
+    Auto,
+    Unrolled,
+    Rolled,
 }
 
 #[derive(Args, Debug, Clone, Copy)]
@@ -432,6 +444,11 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
         options: args.model.options()?,
         regressor: args.regressor.regressor,
         friction: args.regressor.friction,
+        form: match args.form {
+            FormArg::Auto => elgen::emit::tree::Form::Auto,
+            FormArg::Unrolled => elgen::emit::tree::Form::Unrolled,
+            FormArg::Rolled => elgen::emit::tree::Form::Rolled,
+        },
         ..elgen::pipeline::Request::file(&path)
     };
     let g = with_progress("deriving and emitting the dynamics", |stage| {
@@ -445,6 +462,9 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
     }
     for w in &g.warnings {
         tell!("elgen: warning: {w}");
+    }
+    if g.rolled {
+        tell!("elgen: {}", g.form_note);
     }
     for n in &g.model.notes {
         tell!("elgen: note: {}", one_line(n));
