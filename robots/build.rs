@@ -37,5 +37,19 @@ fn main() -> Result<(), elgen::Error> {
         .model_as("two_link_lagrangian.elgen.toml", "TwoLinkLagrangian")
         .model_as("two_link_explicit.elgen.toml", "TwoLinkExplicit")
         .generate()?;
+    // the same trees in the rolled form (constant tables and elgen_runtime::tree), compared
+    // with the straight-line code in tests/rolled_form.rs: symbolic masses and armature
+    // (two-link, with its barriers), mimic fingers coupled (Panda), locked (Panda7)
+    Config::new()
+        .model_as("two_link.urdf", "TwoLinkRolled")
+        .model_as("ur5_robot.urdf", "Ur5Rolled")
+        .model_as("panda.urdf", "PandaRolled")
+        .form(elgen::emit::tree::Form::Rolled)
+        .generate()?;
+    Config::new()
+        .model_as("panda.urdf", "Panda7Rolled")
+        .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
+        .form(elgen::emit::tree::Form::Rolled)
+        .generate()?;
     Ok(())
 }

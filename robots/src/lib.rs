@@ -77,6 +77,32 @@ pub mod two_link_explicit {
     include!(concat!(env!("OUT_DIR"), "/two_link_explicit.rs"));
 }
 
+/// The two-link arm, UR5, Panda (mimic coupled) and Panda7 (fingers locked) in the
+/// rolled form (`Config::form(Form::Rolled)`): constant tables and the recursive
+/// algorithms of `elgen_runtime::tree`, the same API as the straight-line models.
+pub mod rolled {
+    /// The two-link arm (symbolic masses, armature) and its barriers.
+    pub mod two_link {
+        include!(concat!(env!("OUT_DIR"), "/two_link_rolled.rs"));
+    }
+    /// UR5.
+    pub mod ur5 {
+        include!(concat!(env!("OUT_DIR"), "/ur5_rolled.rs"));
+    }
+    /// Panda, the finger mimic coupled.
+    pub mod panda {
+        include!(concat!(env!("OUT_DIR"), "/panda_rolled.rs"));
+    }
+    /// Panda7, the fingers locked.
+    pub mod panda7 {
+        include!(concat!(env!("OUT_DIR"), "/panda7_rolled.rs"));
+    }
+    pub use panda::PandaRolled;
+    pub use panda7::Panda7Rolled;
+    pub use two_link::TwoLinkRolled;
+    pub use ur5::Ur5Rolled;
+}
+
 pub use cart_pole::CartPole;
 pub use pendulum::Pendulum;
 pub use two_link_explicit::TwoLinkExplicit;
