@@ -27,6 +27,10 @@ fn generates_a_controller_crate_that_builds_and_runs() {
         stderr.contains("sidecar"),
         "the CLI says it used the sidecar: {stderr}"
     );
+    assert!(
+        stderr.contains("elgen: unrolled form (2 coordinates, fewer than"),
+        "the CLI names the form and why: {stderr}"
+    );
     for f in [
         "Cargo.toml",
         "src/lib.rs",
@@ -162,6 +166,7 @@ fn info_lists_coordinates_parameters_and_counts() {
     assert!(s.contains("panda_joint7"));
     assert!(s.contains("locked at 0.02"));
     assert!(s.contains("total"));
+    assert!(s.contains("form: unrolled form (7 coordinates, fewer than"), "{s}");
 }
 
 #[test]

@@ -469,7 +469,19 @@ fn form_choice_and_its_report() {
         run(&Request::file(&big)).unwrap().code(),
         "deterministic"
     );
-    assert!(!run(&Request::file(&small)).unwrap().rolled);
+    assert!(g
+        .form_note
+        .starts_with(&format!("rolled form ({ROLLED_MIN_DOF} coordinates, at least {ROLLED_MIN_DOF})")));
+    let g_small = run(&Request::file(&small)).unwrap();
+    assert!(!g_small.rolled);
+    assert!(
+        g_small.form_note.starts_with(&format!(
+            "unrolled form ({} coordinates, fewer than {ROLLED_MIN_DOF})",
+            ROLLED_MIN_DOF - 1
+        )),
+        "{}",
+        g_small.form_note
+    );
     let forced = |path: &Path, form: Form| {
         run(&Request {
             form,

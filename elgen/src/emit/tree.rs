@@ -70,20 +70,32 @@ impl Form {
 /// 9 coordinates) is below it.
 pub const ROLLED_MIN_DOF: usize = 17;
 
-/// One sentence naming the form of `model` under `form`, for the command line and the
-/// generated file.
+/// One sentence naming the form of `model` under `form` and why it was chosen, for the
+/// command line (`elgen` and `elgen info`) and, in the rolled form, the generated file.
 pub fn form_note(model: &Model, form: Form) -> String {
+    let tree = matches!(model.system, crate::model::System::Tree(_));
+    let n = model.dof();
     if form.rolled_for(model) {
         let why = match form {
             Form::Rolled => "asked for".to_string(),
-            _ => format!("{} coordinates, at least {ROLLED_MIN_DOF}", model.dof()),
+            _ => format!("{n} coordinates, at least {ROLLED_MIN_DOF}"),
         };
         format!(
             "rolled form ({why}): constant tables and the recursive algorithms of \
              `elgen_runtime::tree` (`--form unrolled` for straight-line code)"
         )
     } else {
-        "unrolled form: straight-line code".to_string()
+        let why = match form {
+            _ if !tree => "a system given by its Lagrangian has no kinematic tree".to_string(),
+            Form::Unrolled => "asked for".to_string(),
+            _ => format!("{n} coordinates, fewer than {ROLLED_MIN_DOF}"),
+        };
+        let hint = if tree && form != Form::Unrolled {
+            " (`--form rolled` for constant tables and `elgen_runtime::tree`)"
+        } else {
+            ""
+        };
+        format!("unrolled form ({why}): straight-line code{hint}")
     }
 }
 

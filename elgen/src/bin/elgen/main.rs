@@ -463,9 +463,7 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
     for w in &g.warnings {
         tell!("elgen: warning: {w}");
     }
-    if g.rolled {
-        tell!("elgen: {}", g.form_note);
-    }
+    tell!("elgen: {}", g.form_note);
     for n in &g.model.notes {
         tell!("elgen: note: {}", one_line(n));
     }
@@ -625,9 +623,17 @@ fn info(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Failure> {
         }
     }
     say!(
-        "forward dynamics: {}",
-        elgen::emit::forward_dynamics_form(model.dof())
+        "form: {}",
+        elgen::emit::tree::form_note(&model, elgen::emit::tree::Form::Auto)
     );
+    if elgen::emit::tree::Form::Auto.rolled_for(&model) {
+        say!("forward dynamics: M and C q̇ + G by the runtime, then its Cholesky solve");
+    } else {
+        say!(
+            "forward dynamics: {}",
+            elgen::emit::forward_dynamics_form(model.dof())
+        );
+    }
     if !model.notes.is_empty() {
         say!("notes:");
         for n in &model.notes {
