@@ -3,29 +3,37 @@
 # "Large models: the rolled form") on serial chains of N joints:
 #   generation  `elgen chainN.urdf --out DIR --form F` (wall time, peak RSS)
 #   rustc       `cargo build --release --lib` in the generated crate, its dependencies
-#               built beforehand (wall time, peak RSS)
+#               built beforehand (wall time, peak RSS of the largest process: rustc)
 #   run time    median ns per call of M, C, τ, G and forward dynamics (an example added
 #               to the generated crate; wall time of batches of ≥ 20 ms, median of 7)
 #
 #   bench/scaling/rolled_form.sh "8 16 32" "unrolled rolled" [WORKDIR]
 #
 # Needs target/release/elgen (cargo build --release -p elgen) at $ELGEN or in
-# $CARGO_TARGET_DIR/release. Prints one line per (N, form).
+# $CARGO_TARGET_DIR/release. The generated crates build in $BENCH_TARGET_DIR (default
+# WORKDIR/target, shared: elgen-runtime is built once). Generation and rustc are each
+# stopped after $LIMIT seconds (default 600; reported as "stopped"). Prints one line per
+# (N, form).
 set -euo pipefail
 ns=${1:-"8 16 32"}
 forms=${2:-"unrolled rolled"}
 work=${3:-/tmp/elgen-rolled-bench}
+limit=${LIMIT:-600}
 root=$(cd "$(dirname "$0")/../.." && pwd)
 elgen=${ELGEN:-${CARGO_TARGET_DIR:-$root/target}/release/elgen}
 mkdir -p "$work"
-export CARGO_TARGET_DIR="$work/target"   # shared: elgen-runtime is built once
-( cd "$root" && cargo run -q --release -p elgen --example chain_urdf -- 2 > /dev/null )
 for n in $ns; do
   ( cd "$root" && cargo run -q --release -p elgen --example chain_urdf -- "$n" ) > "$work/chain$n.urdf"
+done
+export CARGO_TARGET_DIR="${BENCH_TARGET_DIR:-$work/target}"
+for n in $ns; do
   for form in $forms; do
     out="$work/chain${n}_$form"
     rm -rf "$out"
-    /usr/bin/time -f "%e %M" -o "$work/gen.time" "$elgen" "$work/chain$n.urdf" --out "$out" --form "$form" --runtime "$root/runtime" > /dev/null 2>&1
+    if ! /usr/bin/time -f "%e %M" -o "$work/gen.time" timeout "$limit" "$elgen" "$work/chain$n.urdf" --out "$out" --form "$form" --runtime "$root/runtime" > /dev/null 2> "$work/gen.err"; then
+      echo "n=$n form=$form gen stopped or failed after $(head -c 40 "$work/gen.time" | tr '\n' ' '): $(tail -1 "$work/gen.err")"
+      continue
+    fi
     read -r gen_s gen_kb < "$work/gen.time"
     size=$(stat -c %s "$out/src/dynamics.rs")
     crate=$(sed -n 's/^name = "\(.*\)"/\1/p' "$out/Cargo.toml" | head -1 | tr - _)
@@ -34,7 +42,7 @@ for n in $ns; do
     cat > "$out/examples/ns.rs" <<RS
 use elgen_runtime::{Dynamics, Vector};
 use std::hint::black_box;
-fn cpu_ns() -> f64 {
+fn wall_ns() -> f64 {
     static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
     START.get_or_init(std::time::Instant::now).elapsed().as_nanos() as f64
 }
@@ -42,16 +50,16 @@ fn time(f: &mut dyn FnMut()) -> f64 {
     let mut runs = Vec::new();
     let mut k = 1usize;
     loop {
-        let t = cpu_ns();
+        let t = wall_ns();
         for _ in 0..k { f(); }
-        let dt = cpu_ns() - t;
+        let dt = wall_ns() - t;
         if dt > 2e7 { break; }
         k *= 2;
     }
     for _ in 0..7 {
-        let t = cpu_ns();
+        let t = wall_ns();
         for _ in 0..k { f(); }
-        runs.push((cpu_ns() - t) / k as f64);
+        runs.push((wall_ns() - t) / k as f64);
     }
     runs.sort_by(|a, b| a.partial_cmp(b).unwrap());
     runs[3]
@@ -73,9 +81,12 @@ fn main() {
     println!("M {:.0} C {:.0} tau {:.0} G {:.0} fd {:.0}", r[0], r[1], r[2], r[3], r[4]);
 }
 RS
-    ( cd "$out" && cargo build -q --release --lib 2>/dev/null || true )   # dependencies (and the lib)
+    ( cd "$out" && cargo build -q --release -p elgen-runtime 2>/dev/null || true )   # the dependencies
     touch "$out/src/dynamics.rs"
-    /usr/bin/time -f "%e %M" -o "$work/rustc.time" bash -c "cd '$out' && cargo build -q --release --lib"
+    if ! /usr/bin/time -f "%e %M" -o "$work/rustc.time" timeout "$limit" bash -c "cd '$out' && cargo build -q --release --lib"; then
+      echo "n=$n form=$form gen=${gen_s}s/$((gen_kb / 1024))MB rustc stopped after ${limit}s"
+      continue
+    fi
     read -r rustc_s rustc_kb < "$work/rustc.time"
     ( cd "$out" && cargo build -q --release --example ns ) > /dev/null 2>&1
     speed=$( "$CARGO_TARGET_DIR/release/examples/ns" )
