@@ -166,7 +166,10 @@ fn info_lists_coordinates_parameters_and_counts() {
     assert!(s.contains("panda_joint7"));
     assert!(s.contains("locked at 0.02"));
     assert!(s.contains("total"));
-    assert!(s.contains("form: unrolled form (7 coordinates, fewer than"), "{s}");
+    assert!(
+        s.contains("form: unrolled form (7 coordinates, fewer than"),
+        "{s}"
+    );
 }
 
 #[test]

@@ -289,7 +289,10 @@ fn corpus_robots_in_the_rolled_form() {
         let check = |failures: &mut Vec<String>, what: &str, worst: [f64; 5], tol: f64| {
             if worst.iter().any(|&e| !(e <= tol)) {
                 let w: Vec<String> = worst.iter().map(|e| format!("{e:.1e}")).collect();
-                failures.push(format!("{name} ({what}): [M, C, G, τ, nle] [{}]", w.join(", ")));
+                failures.push(format!(
+                    "{name} ({what}): [M, C, G, τ, nle] [{}]",
+                    w.join(", ")
+                ));
             }
         };
         match against_pinocchio(&model, &fixture) {
@@ -469,9 +472,9 @@ fn form_choice_and_its_report() {
         run(&Request::file(&big)).unwrap().code(),
         "deterministic"
     );
-    assert!(g
-        .form_note
-        .starts_with(&format!("rolled form ({ROLLED_MIN_DOF} coordinates, at least {ROLLED_MIN_DOF})")));
+    assert!(g.form_note.starts_with(&format!(
+        "rolled form ({ROLLED_MIN_DOF} coordinates, at least {ROLLED_MIN_DOF})"
+    )));
     let g_small = run(&Request::file(&small)).unwrap();
     assert!(!g_small.rolled);
     assert!(

@@ -52,7 +52,10 @@ fn times<const N: usize>(d: &impl Dynamics<N>, st: &[common::State<N>]) -> [f64;
 
 fn row<const N: usize>(name: &str, unrolled: &impl Dynamics<N>, rolled: &impl Dynamics<N>) {
     let st = common::states::<N>(&common::model(name), 0x5eed);
-    let (u, r) = (times(black_box(unrolled), &st), times(black_box(rolled), &st));
+    let (u, r) = (
+        times(black_box(unrolled), &st),
+        times(black_box(rolled), &st),
+    );
     let names = ["M", "C", "C q̇", "G", "τ", "C q̇ + G", "forward dynamics"];
     for ((f, u), r) in names.iter().zip(u).zip(r) {
         println!("| {name} | {f} | {u:.0} | {r:.0} | {:.2}× |", r / u);
