@@ -123,7 +123,7 @@ impl Inertia {
 
     /// This inertia, given in a child frame with rotation `r` and origin `p` in its
     /// parent, in the parent frame.
-    fn to_parent(&self, r: &M3, p: &V3) -> Inertia {
+    fn in_parent(&self, r: &M3, p: &V3) -> Inertia {
         let hr = mul_v(r, &self.h);
         let mut i = congruence(r, &self.i);
         let pp = dot(p, p);
@@ -497,7 +497,7 @@ fn composite_into(tree: &Tree<'_>, joints: &[Joints], comp: &mut [Inertia]) {
     comp.copy_from_slice(tree.inertia);
     for i in (0..tree.bodies.len()).rev() {
         if let Some(par) = tree.bodies[i].parent {
-            let moved = comp[i].to_parent(&joints[i].r, &joints[i].p);
+            let moved = comp[i].in_parent(&joints[i].r, &joints[i].p);
             comp[par] = comp[par].add(&moved);
         }
     }
@@ -613,7 +613,7 @@ pub fn coriolis_matrix_into(
     }
     for i in (0..nb).rev() {
         if let Some(par) = bodies[i].parent {
-            let moved = work[i].comp.to_parent(&joints[i].r, &joints[i].p);
+            let moved = work[i].comp.in_parent(&joints[i].r, &joints[i].p);
             work[par].comp = work[par].comp.add(&moved);
         }
     }
@@ -631,7 +631,7 @@ pub fn coriolis_matrix_into(
         let moved = wk
             .rate
             .add(&wk.comp.rate(&scale(&s.0, qd), &scale(&s.1, qd)))
-            .to_parent(r, p);
+            .in_parent(r, p);
         work[par].rate = work[par].rate.add(&moved);
         let own = (
             add(wk.rel.0, scale(&wk.f.0, qd)),
