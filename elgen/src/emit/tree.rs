@@ -317,6 +317,9 @@ pub(super) fn rolled_tokens(
     let pe = call(quote!(potential_energy::<#n, #nb>(#tree, q)));
     quote! {
         #derived
+        // the tables hold the input's numbers as they are (e.g. 0.7071067811865476, which
+        // clippy would write as FRAC_1_SQRT_2), like the straight-line code's impl
+        #[allow(clippy::all, clippy::pedantic)]
         impl #ty {
             /// The bodies: parent, joint type and axis, fixed placement, coupling.
             const ELGEN_BODIES: [#rt::tree::Body; #nb] = [#(#body_rows),*];
