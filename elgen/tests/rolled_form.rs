@@ -287,7 +287,7 @@ fn corpus_robots_in_the_rolled_form() {
         compared += 1;
         let fixture = read_json(&dir.join(format!("ref/{name}.json")));
         let check = |failures: &mut Vec<String>, what: &str, worst: [f64; 5], tol: f64| {
-            if worst.iter().any(|&e| !(e <= tol)) {
+            if worst.iter().any(|&e| e.is_nan() || e > tol) {
                 let w: Vec<String> = worst.iter().map(|e| format!("{e:.1e}")).collect();
                 failures.push(format!(
                     "{name} ({what}): [M, C, G, τ, nle] [{}]",
