@@ -107,6 +107,18 @@ struct GenerateArgs {
     runtime: Option<PathBuf>,
     #[command(flatten)]
     regressor: RegressorArgs,
+    /// Form of a kinematic tree's dynamics: straight-line code (unrolled), constant
+    /// tables and the runtime's recursive algorithms (rolled), or by size (auto: rolled
+    /// from 17 coordinates on).
+    #[arg(long, value_enum, default_value = "auto")]
+    form: FormArg,
+}
+
+#[derive(ValueEnum, Debug, Clone, Copy)]
+enum FormArg {
+    Auto,
+    Unrolled,
+    Rolled,
 }
 
 #[derive(Args, Debug, Clone, Copy)]
@@ -445,6 +457,11 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
         options: args.model.options()?,
         regressor: args.regressor.regressor,
         friction: args.regressor.friction,
+        form: match args.form {
+            FormArg::Auto => elgen::emit::tree::Form::Auto,
+            FormArg::Unrolled => elgen::emit::tree::Form::Unrolled,
+            FormArg::Rolled => elgen::emit::tree::Form::Rolled,
+        },
         ..elgen::pipeline::Request::file(&path)
     };
     let g = with_progress("deriving and emitting the dynamics", |stage| {
@@ -459,6 +476,7 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
     for w in &g.warnings {
         tell!("elgen: warning: {w}");
     }
+    tell!("elgen: {}", g.form_note);
     for n in &g.model.notes {
         tell!("elgen: note: {}", one_line(n));
     }
@@ -618,9 +636,17 @@ fn info(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Failure> {
         }
     }
     say!(
-        "forward dynamics: {}",
-        elgen::emit::forward_dynamics_form(model.dof())
+        "form: {}",
+        elgen::emit::tree::form_note(&model, elgen::emit::tree::Form::Auto)
     );
+    if elgen::emit::tree::Form::Auto.rolled_for(&model) {
+        say!("forward dynamics: M and C q̇ + G by the runtime, then its Cholesky solve");
+    } else {
+        say!(
+            "forward dynamics: {}",
+            elgen::emit::forward_dynamics_form(model.dof())
+        );
+    }
     if !model.notes.is_empty() {
         say!("notes:");
         for n in &model.notes {
