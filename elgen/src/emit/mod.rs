@@ -298,9 +298,6 @@ pub fn dynamics_tokens_with(
     });
     let (items, derived) = struct_items(model, opts, &ty, extra);
 
-    let vec_n = quote!(#rt::Vector<#n_lit>);
-    let mat_n = quote!(#rt::Matrix<#n_lit>);
-
     let matrix = |roots: &[crate::sym::Id], args: &[&str]| -> TokenStream {
         let (body, vals) = emit(roots, args);
         // column-major: an array of columns
@@ -413,12 +410,84 @@ pub fn dynamics_tokens_with(
         })
         .collect();
 
+    let dynamics_impl = dynamics_impl(
+        &quote!(#rt),
+        &ty,
+        &n_lit,
+        quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]),
+        DynamicsBodies {
+            m,
+            c,
+            cqd,
+            g,
+            tau,
+            nle,
+            terms,
+            fdyn,
+            ke,
+            pe,
+            frame_pose: quote!({
+                match frame {
+                    #(#frame_arms)*
+                    _ => {
+                        let _ = q;
+                        ::core::option::Option::None
+                    }
+                }
+            }),
+        },
+    );
     quote! {
         #items
 
         #derived
-        #[allow(clippy::all, clippy::pedantic, unused_parens)]
-        impl #rt::Dynamics<#n_lit> for #ty {
+        #dynamics_impl
+    }
+}
+
+/// The method bodies of a generated `impl Dynamics<N>`, each a block.
+pub(crate) struct DynamicsBodies {
+    pub m: TokenStream,
+    pub c: TokenStream,
+    pub cqd: TokenStream,
+    pub g: TokenStream,
+    pub tau: TokenStream,
+    pub nle: TokenStream,
+    pub terms: TokenStream,
+    pub fdyn: TokenStream,
+    pub ke: TokenStream,
+    pub pe: TokenStream,
+    pub frame_pose: TokenStream,
+}
+
+/// `impl rt::Dynamics<n> for ty` with the given bodies, under `allow` (both forms emit
+/// it: the straight-line code and the rolled form).
+pub(crate) fn dynamics_impl(
+    rt: &TokenStream,
+    ty: &proc_macro2::Ident,
+    n: &proc_macro2::Literal,
+    allow: TokenStream,
+    b: DynamicsBodies,
+) -> TokenStream {
+    let na = quote!(#rt::nalgebra);
+    let vec_n = quote!(#rt::Vector<#n>);
+    let mat_n = quote!(#rt::Matrix<#n>);
+    let DynamicsBodies {
+        m,
+        c,
+        cqd,
+        g,
+        tau,
+        nle,
+        terms,
+        fdyn,
+        ke,
+        pe,
+        frame_pose,
+    } = b;
+    quote! {
+        #allow
+        impl #rt::Dynamics<#n> for #ty {
             fn coordinate_names(&self) -> &'static [&'static str] {
                 &Self::COORDINATES
             }
@@ -428,7 +497,7 @@ pub fn dynamics_tokens_with(
             fn gravity(&self, q: &#vec_n) -> #vec_n #g
             fn inverse_dynamics(&self, q: &#vec_n, qd: &#vec_n, qdd: &#vec_n) -> #vec_n #tau
             fn nonlinear_effects(&self, q: &#vec_n, qd: &#vec_n) -> #vec_n #nle
-            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n_lit> #terms
+            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n> #terms
             fn forward_dynamics(
                 &self,
                 q: &#vec_n,
@@ -440,15 +509,7 @@ pub fn dynamics_tokens_with(
             fn frame_names(&self) -> &'static [&'static str] {
                 &Self::FRAMES
             }
-            fn frame_pose(&self, frame: usize, q: &#vec_n) -> ::core::option::Option<#na::Isometry3<f64>> {
-                match frame {
-                    #(#frame_arms)*
-                    _ => {
-                        let _ = q;
-                        ::core::option::Option::None
-                    }
-                }
-            }
+            fn frame_pose(&self, frame: usize, q: &#vec_n) -> ::core::option::Option<#na::Isometry3<f64>> #frame_pose
         }
     }
 }

@@ -161,7 +161,6 @@ pub(super) fn rolled_tokens(
     let n = proc_macro2::Literal::usize_unsuffixed(model.dof());
     let bodies = model.bodies();
     let nb = proc_macro2::Literal::usize_unsuffixed(bodies.len());
-    let na = quote!(#rt::nalgebra);
     let body_rows = bodies.iter().map(|b| {
         let parent = match b.parent {
             Some(p) => {
@@ -302,8 +301,6 @@ pub(super) fn rolled_tokens(
             quote!(&Self::ELGEN_TREE),
         )
     };
-    let vec_n = quote!(#rt::Vector<#n>);
-    let mat_n = quote!(#rt::Matrix<#n>);
     let call = |f: TokenStream| quote!({ #setup #rt::tree::#f });
     let m = call(quote!(mass_matrix::<#n, #nb>(#tree, q)));
     let c = call(quote!(coriolis_matrix::<#n, #nb>(#tree, q, qd)));
@@ -315,6 +312,27 @@ pub(super) fn rolled_tokens(
     let fdyn = call(quote!(forward_dynamics::<#n, #nb>(#tree, q, qd, tau)));
     let ke = call(quote!(kinetic_energy::<#n, #nb>(#tree, q, qd)));
     let pe = call(quote!(potential_energy::<#n, #nb>(#tree, q)));
+    let dynamics_impl = super::dynamics_impl(
+        &quote!(#rt),
+        ty,
+        &n,
+        quote!(#[allow(clippy::all, clippy::pedantic)]),
+        super::DynamicsBodies {
+            m,
+            c,
+            cqd,
+            g,
+            tau,
+            nle,
+            terms,
+            fdyn,
+            ke,
+            pe,
+            frame_pose: quote!({
+                #rt::tree::frame_pose(&Self::ELGEN_BODIES, &Self::ELGEN_FRAMES, frame, q)
+            }),
+        },
+    );
     quote! {
         #derived
         // the tables hold the input's numbers as they are (e.g. 0.7071067811865476, which
@@ -338,33 +356,7 @@ pub(super) fn rolled_tokens(
         }
 
         #derived
-        #[allow(clippy::all, clippy::pedantic)]
-        impl #rt::Dynamics<#n> for #ty {
-            fn coordinate_names(&self) -> &'static [&'static str] {
-                &Self::COORDINATES
-            }
-            fn mass_matrix(&self, q: &#vec_n) -> #mat_n #m
-            fn coriolis_matrix(&self, q: &#vec_n, qd: &#vec_n) -> #mat_n #c
-            fn coriolis_times_qd(&self, q: &#vec_n, qd: &#vec_n) -> #vec_n #cqd
-            fn gravity(&self, q: &#vec_n) -> #vec_n #g
-            fn inverse_dynamics(&self, q: &#vec_n, qd: &#vec_n, qdd: &#vec_n) -> #vec_n #tau
-            fn nonlinear_effects(&self, q: &#vec_n, qd: &#vec_n) -> #vec_n #nle
-            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::Terms<#n> #terms
-            fn forward_dynamics(
-                &self,
-                q: &#vec_n,
-                qd: &#vec_n,
-                tau: &#vec_n,
-            ) -> ::core::result::Result<#vec_n, #rt::DynamicsError> #fdyn
-            fn kinetic_energy(&self, q: &#vec_n, qd: &#vec_n) -> f64 #ke
-            fn potential_energy(&self, q: &#vec_n) -> f64 #pe
-            fn frame_names(&self) -> &'static [&'static str] {
-                &Self::FRAMES
-            }
-            fn frame_pose(&self, frame: usize, q: &#vec_n) -> ::core::option::Option<#na::Isometry3<f64>> {
-                #rt::tree::frame_pose(&Self::ELGEN_BODIES, &Self::ELGEN_FRAMES, frame, q)
-            }
-        }
+        #dynamics_impl
     }
 }
 
