@@ -22,6 +22,9 @@
 
 #![allow(dead_code)]
 
+#[path = "motion.rs"]
+mod motion;
+
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -31,6 +34,7 @@ use elgen_runtime::{
     simulate, Dynamics, Filtered, Integrator, Log, Nftsm, NftsmGains, ReferenceSample, SimConfig,
     Vector,
 };
+use motion::{blend, nftsm_gains};
 
 /// Torque noise of the log, standard deviation per joint [N m] (about 1 % of the
 /// Panda's rated torques, 87 N m on joints 1–4 and 12 N m on 5–7).
@@ -199,16 +203,7 @@ pub fn reference(t: f64) -> ReferenceSample<7> {
     for (to, move_time) in TARGETS {
         let to = Vector::<7>::from(to);
         if t < start + move_time + HOLD {
-            let s = ((t - start) / move_time).clamp(0.0, 1.0);
-            let p = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-            let (v, a) = if s < 1.0 {
-                (
-                    30.0 * s * s * (1.0 - s) * (1.0 - s) / move_time,
-                    60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (move_time * move_time),
-                )
-            } else {
-                (0.0, 0.0)
-            };
+            let (p, v, a) = blend(t - start, move_time);
             return ReferenceSample {
                 q: from + (to - from) * p,
                 qd: (to - from) * v,
@@ -226,18 +221,7 @@ pub fn reference(t: f64) -> ReferenceSample<7> {
 pub fn gains() -> NftsmGains<7> {
     let (model, _) =
         elgen::load_model(&elgen_robots::path("panda.urdf"), &options()).expect("panda loads");
-    let s = elgen::gains::nftsm_settings(&model, None).expect("default gains");
-    let v = |x: &[f64]| Vector::<7>::from_column_slice(x);
-    NftsmGains {
-        lambda1: v(&s.lambda1),
-        lambda2: v(&s.lambda2),
-        gamma1: v(&s.gamma1),
-        gamma2: v(&s.gamma2),
-        m1: v(&s.m1),
-        m2: v(&s.m2),
-        delta: s.delta,
-        b: s.b,
-    }
+    nftsm_gains(&elgen::gains::nftsm_settings(&model, None).expect("default gains"))
 }
 
 /// Which model the controller uses.

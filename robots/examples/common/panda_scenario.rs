@@ -21,6 +21,9 @@
 
 #![allow(dead_code)]
 
+#[path = "motion.rs"]
+mod motion;
+
 use std::f64::consts::PI;
 
 use elgen::model::options::ModelOptions;
@@ -30,6 +33,7 @@ use elgen_runtime::{
     simulate, ControlError, ControlLoop, ControlRecord, FilterSettings, Filtered, Integrator, Log,
     Nftsm, NftsmGains, ReferenceSample, SafetyFilter, SimConfig, TorqueLimits, Vector,
 };
+use motion::{blend, nftsm_gains};
 
 /// Control period [s] (zero-order hold).
 pub const CONTROL_PERIOD: f64 = 1e-3;
@@ -67,18 +71,6 @@ pub fn hold_ends() -> Vec<f64> {
             t
         })
         .collect()
-}
-
-/// Quintic (minimum-jerk) blend from 0 to 1 over `[0, t1]`: value, rate, acceleration.
-fn blend(t: f64, t1: f64) -> (f64, f64, f64) {
-    if t >= t1 {
-        return (1.0, 0.0, 0.0);
-    }
-    let s = (t / t1).max(0.0);
-    let p = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-    let v = 30.0 * s * s * (1.0 - s) * (1.0 - s) / t1;
-    let a = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (t1 * t1);
-    (p, v, a)
 }
 
 /// The reference at `t`: a blend from the previous target to the next, then a hold.
@@ -154,17 +146,7 @@ fn model() -> elgen::model::Model {
 pub fn gains() -> NftsmGains<7> {
     let mut s = elgen::gains::nftsm_settings(&model(), None).expect("default gains");
     s.b[0] += disturbance_bound();
-    let v = |x: &[f64]| Vector::<7>::from_column_slice(x);
-    NftsmGains {
-        lambda1: v(&s.lambda1),
-        lambda2: v(&s.lambda2),
-        gamma1: v(&s.gamma1),
-        gamma2: v(&s.gamma2),
-        m1: v(&s.m1),
-        m2: v(&s.m2),
-        delta: s.delta,
-        b: s.b,
-    }
+    nftsm_gains(&s)
 }
 
 /// The URDF's `<limit effort>` of each coordinate [N m].

@@ -1,0 +1,34 @@
+//! Pieces the closed-loop set-ups share (`panda_scenario.rs`, `identification.rs`): the
+//! minimum-jerk blend of their references and NFTSM gains from elgen's settings.
+
+#![allow(dead_code)]
+
+use elgen_runtime::{NftsmGains, Vector};
+
+/// Quintic (minimum-jerk) blend from 0 to 1 over `[0, t1]`: value, rate, acceleration.
+pub fn blend(t: f64, t1: f64) -> (f64, f64, f64) {
+    if t >= t1 {
+        return (1.0, 0.0, 0.0);
+    }
+    let s = (t / t1).max(0.0);
+    let p = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+    let v = 30.0 * s * s * (1.0 - s) * (1.0 - s) / t1;
+    let a = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (t1 * t1);
+    (p, v, a)
+}
+
+/// The runtime's NFTSM gains from elgen's settings (`elgen::gains::nftsm_settings`, what
+/// the generated controller crate uses).
+pub fn nftsm_gains<const N: usize>(s: &elgen::gains::NftsmSettings) -> NftsmGains<N> {
+    let v = |x: &[f64]| Vector::<N>::from_column_slice(x);
+    NftsmGains {
+        lambda1: v(&s.lambda1),
+        lambda2: v(&s.lambda2),
+        gamma1: v(&s.gamma1),
+        gamma2: v(&s.gamma2),
+        m1: v(&s.m1),
+        m2: v(&s.m2),
+        delta: s.delta,
+        b: s.b,
+    }
+}
