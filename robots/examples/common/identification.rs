@@ -34,7 +34,7 @@ use elgen_runtime::{
     simulate, Dynamics, Filtered, Integrator, Log, Nftsm, NftsmGains, ReferenceSample, SimConfig,
     Vector,
 };
-use motion::{blend, nftsm_gains};
+use motion::{nftsm_gains, reaches};
 
 /// Torque noise of the log, standard deviation per joint [N m] (about 1 % of the
 /// Panda's rated torques, 87 N m on joints 1–4 and 12 N m on 5–7).
@@ -183,37 +183,21 @@ pub const RK4_STEP: f64 = 5e-4;
 /// The Panda's "ready" pose.
 pub const READY: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 
-/// Reach targets of the tracking reference (pose, move time [s]), each held 0.5 s.
-const TARGETS: [([f64; 7], f64); 3] = [
-    ([0.9, 0.3, -0.4, -1.6, 0.5, 2.2, 0.0], 1.2),
-    ([-0.8, -0.4, 0.6, -2.6, -0.7, 1.2, 1.8], 1.2),
-    (READY, 1.2),
+/// Reach targets of the tracking reference (pose, move time, hold time [s]).
+const TARGETS: [([f64; 7], f64, f64); 3] = [
+    ([0.9, 0.3, -0.4, -1.6, 0.5, 2.2, 0.0], 1.2, 0.5),
+    ([-0.8, -0.4, 0.6, -2.6, -0.7, 1.2, 1.8], 1.2, 0.5),
+    (READY, 1.2, 0.5),
 ];
-const HOLD: f64 = 0.5;
 
 /// Duration of a tracking run [s].
 pub fn tracking_duration() -> f64 {
-    TARGETS.iter().map(|(_, m)| m + HOLD).sum()
+    TARGETS.iter().map(|(_, m, h)| m + h).sum()
 }
 
 /// The tracking reference at `t`: minimum-jerk moves between the targets, each held.
 pub fn reference(t: f64) -> ReferenceSample<7> {
-    let mut from = Vector::<7>::from(READY);
-    let mut start = 0.0;
-    for (to, move_time) in TARGETS {
-        let to = Vector::<7>::from(to);
-        if t < start + move_time + HOLD {
-            let (p, v, a) = blend(t - start, move_time);
-            return ReferenceSample {
-                q: from + (to - from) * p,
-                qd: (to - from) * v,
-                qdd: (to - from) * a,
-            };
-        }
-        from = to;
-        start += move_time + HOLD;
-    }
-    ReferenceSample::at_rest(from)
+    reaches(READY, &TARGETS, t)
 }
 
 /// NFTSM gains as the generated controller crate chooses them (`elgen::gains`, from the

@@ -1,9 +1,9 @@
 //! Pieces the closed-loop set-ups share (`panda_scenario.rs`, `identification.rs`): the
-//! minimum-jerk blend of their references and NFTSM gains from elgen's settings.
+//! minimum-jerk reaches of their references and NFTSM gains from elgen's settings.
 
 #![allow(dead_code)]
 
-use elgen_runtime::{NftsmGains, Vector};
+use elgen_runtime::{NftsmGains, ReferenceSample, Vector};
 
 /// Quintic (minimum-jerk) blend from 0 to 1 over `[0, t1]`: value, rate, acceleration.
 pub fn blend(t: f64, t1: f64) -> (f64, f64, f64) {
@@ -15,6 +15,32 @@ pub fn blend(t: f64, t1: f64) -> (f64, f64, f64) {
     let v = 30.0 * s * s * (1.0 - s) * (1.0 - s) / t1;
     let a = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (t1 * t1);
     (p, v, a)
+}
+
+/// The reference at `t` of reaches from `start` through `targets` (pose, duration of the
+/// move to it, of the hold after it [s]): a blend from the previous target to the next,
+/// then a hold; at rest on the last target after the last hold.
+pub fn reaches<const N: usize>(
+    start: [f64; N],
+    targets: &[([f64; N], f64, f64)],
+    t: f64,
+) -> ReferenceSample<N> {
+    let mut from = Vector::<N>::from(start);
+    let mut begin = 0.0;
+    for &(to, move_time, hold) in targets {
+        let to = Vector::<N>::from(to);
+        if t < begin + move_time + hold {
+            let (p, v, a) = blend(t - begin, move_time);
+            return ReferenceSample {
+                q: from + (to - from) * p,
+                qd: (to - from) * v,
+                qdd: (to - from) * a,
+            };
+        }
+        from = to;
+        begin += move_time + hold;
+    }
+    ReferenceSample::at_rest(from)
 }
 
 /// The runtime's NFTSM gains from elgen's settings (`elgen::gains::nftsm_settings`, what

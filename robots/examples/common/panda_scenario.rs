@@ -33,7 +33,7 @@ use elgen_runtime::{
     simulate, ControlError, ControlLoop, ControlRecord, FilterSettings, Filtered, Integrator, Log,
     Nftsm, NftsmGains, ReferenceSample, SafetyFilter, SimConfig, TorqueLimits, Vector,
 };
-use motion::{blend, nftsm_gains};
+use motion::{nftsm_gains, reaches};
 
 /// Control period [s] (zero-order hold).
 pub const CONTROL_PERIOD: f64 = 1e-3;
@@ -75,22 +75,7 @@ pub fn hold_ends() -> Vec<f64> {
 
 /// The reference at `t`: a blend from the previous target to the next, then a hold.
 pub fn reference(t: f64) -> ReferenceSample<7> {
-    let mut from = Vector::<7>::from(READY);
-    let mut start = 0.0;
-    for (to, move_time, hold) in TARGETS {
-        let to = Vector::<7>::from(to);
-        if t < start + move_time + hold {
-            let (p, v, a) = blend(t - start, move_time);
-            return ReferenceSample {
-                q: from + (to - from) * p,
-                qd: (to - from) * v,
-                qdd: (to - from) * a,
-            };
-        }
-        from = to;
-        start += move_time + hold;
-    }
-    ReferenceSample::at_rest(from)
+    reaches(READY, &TARGETS, t)
 }
 
 /// Scale of the paper's disturbance shape on every joint.
