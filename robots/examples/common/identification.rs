@@ -163,17 +163,11 @@ pub fn robot_position_log() -> String {
 /// The identification `elgen identify … --consistent` runs, on the log `text` (named
 /// `file` in messages and in the output): the TOML it writes.
 pub fn identify(file: &Path, text: &str) -> String {
-    use elgen::derive::base_parameters::base_parameters;
-    use elgen::derive::regressor::columns;
     let (model, _) =
         elgen::load_model(&elgen_robots::path("panda.urdf"), &options()).expect("panda loads");
-    let samples = elgen::identify::read_log(file, text, model.dof()).expect("the log reads");
-    let columns = columns(&model, false);
-    let base = base_parameters(&model, &columns).expect("base parameters");
-    let id = elgen::identify::identify(&model, &columns, &base, &samples, file)
+    let fit = elgen::identify::identify_log(&model, file, text, false, true, &mut |_| {})
         .expect("the log identifies");
-    let id = elgen::identify::with_consistent_fit(id, &model, &columns, &base);
-    id.to_toml(&model.name, "panda7_log.csv")
+    fit.identified.to_toml(&model.name, "panda7_log.csv")
 }
 
 /// Control period [s] and RK4 step [s] of the tracking runs.

@@ -200,6 +200,8 @@ macro_rules! tell {
     };
 }
 
+mod identify;
+
 /// A CLI error: a message with its context, printed as `elgen: …`.
 struct Failure(String);
 
@@ -290,7 +292,7 @@ fn main() -> ExitCode {
             friction,
             consistent,
             out,
-        }) => identify(&model, log.as_deref(), friction, consistent, out.as_deref()),
+        }) => identify::run(&model, log.as_deref(), friction, consistent, out.as_deref()),
         Some(Command::Eval {
             model,
             q,
@@ -691,118 +693,6 @@ fn info(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Failure> {
         );
         for (i, e) in bp.expressions(&sr.columns).iter().enumerate() {
             say!("  β{i} = {}", one_line(e));
-        }
-    }
-    Ok(())
-}
-
-fn identify(
-    args: &ModelArgs,
-    log: Option<&Path>,
-    friction: bool,
-    consistent: bool,
-    out: Option<&Path>,
-) -> Result<(), Failure> {
-    use elgen::derive::{base_parameters::base_parameters, regressor};
-    let log = log.ok_or_else(|| Failure("--log CSV is required".into()))?;
-    let (model, _, _) = args.load()?;
-    if model.bodies().is_empty() {
-        return Err(Failure(
-            elgen::derive::regressor::RegressorError::NotATree(one_line(&model.name)).to_string(),
-        ));
-    }
-    let policy = args.options()?.input_policy();
-    let text = elgen::input::read_text(log, &policy)?;
-    let n = model.dof();
-    let samples = elgen::identify::read_log(log, &text, n)?;
-    if !samples.ignored_columns.is_empty() {
-        tell!(
-            "elgen: {}: columns not used: {}",
-            log.display(),
-            one_line(&samples.ignored_columns.join(", "))
-        );
-    }
-    if let Some(window) = samples.differentiated {
-        tell!(
-            "elgen: {}: positions only: velocities and accelerations by Savitzky–Golay differentiation ({window} samples, degree 4), torques smoothed alike; {} samples kept",
-            log.display(),
-            samples.len()
-        );
-    }
-    let columns = regressor::columns(&model, friction);
-    let base = base_parameters(&model, &columns)?;
-    let id = with_progress("identifying", |stage| {
-        let id = elgen::identify::identify(&model, &columns, &base, &samples, log)?;
-        if consistent {
-            stage("physically consistent fit");
-            Ok(elgen::identify::with_consistent_fit(
-                id, &model, &columns, &base,
-            ))
-        } else {
-            Ok::<_, elgen::identify::IdentifyError>(id)
-        }
-    })?;
-    tell!(
-        "elgen: {} samples, {} base parameters, condition number {:.3e}, residual RMS per joint {:?}",
-        id.samples,
-        id.names.len(),
-        id.condition,
-        id.residual_rms
-            .iter()
-            .map(|x| format!("{x:.3e}"))
-            .collect::<Vec<_>>()
-    );
-    if let Some(fit) = &id.consistent {
-        tell!(
-            "elgen: physically consistent fit: weighted RSS {:.6e} (least squares {:.6e}, +{:.3} %), {} Newton steps{}",
-            fit.rss.0,
-            fit.rss.1,
-            100.0 * (fit.rss.0 / fit.rss.1 - 1.0),
-            fit.iterations,
-            if fit.converged { "" } else { " (not converged: duality gap above the tolerance)" }
-        );
-    } else {
-        let bad: Vec<&str> = elgen::identify::inconsistent_bodies(&id, &model, &columns);
-        if !bad.is_empty() {
-            tell!(
-                "elgen: the least-squares parameters of {} are not physically consistent (--consistent fits ones that are)",
-                one_line(&bad.join(", "))
-            );
-        }
-    }
-    let toml = id.to_toml(&model.name, &log.display().to_string());
-    match out {
-        None => print!("{toml}"),
-        Some(path) => {
-            let inputs = [log.to_path_buf(), args.path()?.to_path_buf()];
-            let same = |a: &Path, b: &Path| {
-                a == b
-                    || a.canonicalize()
-                        .ok()
-                        .is_some_and(|x| b.canonicalize().ok() == Some(x))
-            };
-            if inputs.iter().any(|i| same(path, i)) {
-                return Err(Failure(format!(
-                    "--out {}: that is an input of this run; choose another file",
-                    path.display()
-                )));
-            }
-            let dir = path
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            let tmp = dir.join(format!(
-                ".{}.elgen-tmp",
-                path.file_name()
-                    .map(|f| f.to_string_lossy())
-                    .unwrap_or_default()
-            ));
-            std::fs::write(&tmp, &toml).map_err(|e| Failure(format!("{}: {e}", tmp.display())))?;
-            std::fs::rename(&tmp, path).map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                Failure(format!("{}: {e}", path.display()))
-            })?;
-            tell!("elgen: wrote {}", path.display());
         }
     }
     Ok(())

@@ -255,3 +255,57 @@ pub fn write_crate(
     }
     result.map(|()| files.iter().map(|(p, _)| out.join(p)).collect())
 }
+
+/// Error of [`write_file`].
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The output is one of the run's inputs.
+    #[error("--out {}: that is an input of this run; choose another file", path.display())]
+    IsInput {
+        /// The output path as given.
+        path: PathBuf,
+    },
+    /// Writing or renaming failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The user's path (never the temporary one).
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// Writes `contents` to the file `path`, whole or not at all: into a hidden sibling,
+/// then renamed into place (an existing file is replaced only by the complete new one).
+/// Refused when `path` is one of `inputs` (also through symlinks or another spelling).
+pub fn write_file(path: &Path, contents: &[u8], inputs: &[&Path]) -> Result<(), FileError> {
+    if inputs
+        .iter()
+        .any(|i| *i == path || resolved(i) == resolved(path))
+    {
+        return Err(FileError::IsInput {
+            path: path.to_path_buf(),
+        });
+    }
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|f| f.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.elgen-tmp"));
+    let io = |source| FileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    std::fs::write(&tmp, contents).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
