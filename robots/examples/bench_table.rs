@@ -243,7 +243,7 @@ const CASADI: [(&str, &str, usize, f64); 8] = [
 
 /// `--loop MODEL FUNCTION CALLS`: call one generated function in a loop (for `perf stat`
 /// or `valgrind --tool=callgrind`).
-fn run_loop<const N: usize, D: Dynamics<N>>(
+fn run_loop<const N: usize, const P: usize, D: Dynamics<N> + Regressor<N, P>>(
     name: &str,
     gen: D,
     seed: u64,
@@ -252,6 +252,7 @@ fn run_loop<const N: usize, D: Dynamics<N>>(
 ) {
     let st = common::states::<N>(&common::model(name), seed);
     let gen = black_box(gen);
+    let mut y = [[0.0; P]; N];
     for i in 0..calls {
         let s = black_box(&st[i % common::STATES]);
         match func {
@@ -263,6 +264,10 @@ fn run_loop<const N: usize, D: Dynamics<N>>(
             "nonlinear_effects" => drop(black_box(gen.nonlinear_effects(&s.q, &s.qd))),
             "terms" => drop(black_box(gen.terms(&s.q, &s.qd))),
             "forward_dynamics" => drop(black_box(gen.forward_dynamics(&s.q, &s.qd, &s.tau))),
+            "regressor" => {
+                gen.regressor(&s.q, &s.qd, &s.qdd, &mut y);
+                black_box(&y);
+            }
             "sin_cos_all" => {
                 for k in 0..N {
                     black_box(elgen_runtime::math::sin_cos(s.q[k]));
@@ -278,10 +283,10 @@ fn main() {
     if args.len() == 5 && args[1] == "--loop" {
         let calls: usize = args[4].parse().expect("CALLS is a number");
         match args[2].as_str() {
-            "two_link" => run_loop::<2, _>("two_link", TwoLink::default(), 1, &args[3], calls),
-            "ur5" => run_loop::<6, _>("ur5", Ur5::default(), 2, &args[3], calls),
-            "panda9" => run_loop::<9, _>("panda9", Panda9::default(), 3, &args[3], calls),
-            "panda7" => run_loop::<7, _>("panda7", Panda7::default(), 4, &args[3], calls),
+            "two_link" => run_loop::<2, 22, _>("two_link", TwoLink::default(), 1, &args[3], calls),
+            "ur5" => run_loop::<6, 60, _>("ur5", Ur5::default(), 2, &args[3], calls),
+            "panda9" => run_loop::<9, 90, _>("panda9", Panda9::default(), 3, &args[3], calls),
+            "panda7" => run_loop::<7, 111, _>("panda7", Panda7::default(), 4, &args[3], calls),
             m => panic!("unknown model {m}"),
         }
         return;

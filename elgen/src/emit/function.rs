@@ -74,9 +74,33 @@ impl<'a> FnEmitter<'a> {
     /// (`q`, `qd`, `qdd`); those the roots do not use are consumed with `let _ = …;` so
     /// the function compiles without warnings.
     pub fn emit(&self, roots: &[Id], args: &[&str]) -> (TokenStream, Vec<TokenStream>) {
+        self.emit_impl(roots, args, None)
+    }
+
+    /// The statements computing `roots` with each root's value stored into
+    /// `dest(k)` (a place expression such as `y[2][7]`) as soon as it is computed, every
+    /// root once (constants too, zeros included, so the destination needs no clearing).
+    /// For outputs written through a `&mut` (the regressor's hundreds of entries): a
+    /// root's live range then ends at its store instead of at the end of the function,
+    /// which keeps the stack frame small (docs/performance.md, "Regressor").
+    pub fn emit_stores(
+        &self,
+        roots: &[Id],
+        args: &[&str],
+        dest: &dyn Fn(usize) -> TokenStream,
+    ) -> TokenStream {
+        self.emit_impl(roots, args, Some(dest)).0
+    }
+
+    fn emit_impl(
+        &self,
+        roots: &[Id],
+        args: &[&str],
+        sink: Option<&dyn Fn(usize) -> TokenStream>,
+    ) -> (TokenStream, Vec<TokenStream>) {
         let topo = self.graph.live(roots);
         let fusion = self.fusion(&topo, roots);
-        let live = self.schedule(&topo, roots, &fusion);
+        let live = self.schedule(&topo, roots, &fusion, sink.is_some());
         let live_leaves: BTreeSet<Leaf> = live
             .iter()
             .filter_map(|&id| self.graph.as_leaf(id))
@@ -194,7 +218,21 @@ impl<'a> FnEmitter<'a> {
                 }
             }
         }
-        stmts.extend(self.chunked(&interior, roots, &fusion));
+        // the stores of the roots: constants and leaves first, interior nodes after their `let`
+        let mut stores: BTreeMap<Id, Vec<TokenStream>> = BTreeMap::new();
+        if let Some(dest) = sink {
+            let interior_ids: BTreeSet<Id> = interior.iter().map(|(id, _)| *id).collect();
+            for (k, &r) in roots.iter().enumerate() {
+                let d = dest(k);
+                if interior_ids.contains(&r) {
+                    stores.entry(r).or_default().push(d);
+                } else {
+                    let v = self.operand(r);
+                    stmts.extend(quote!(#d = #v;));
+                }
+            }
+        }
+        stmts.extend(self.chunked(&interior, roots, &fusion, &stores));
         for a in args {
             if !used_args.contains(a) {
                 let a = format_ident!("{}", a);
@@ -215,7 +253,15 @@ impl<'a> FnEmitter<'a> {
     /// removed 10–15 % of the stack traffic: Panda9 M 175 → 166 ns, τ 235 → 226 ns
     /// (docs/performance.md). Deterministic: it depends only on the graph, the roots and
     /// the fusion, all ordered by node id.
-    fn schedule(&self, topo: &[Id], roots: &[Id], fusion: &Fusion) -> Vec<Id> {
+    /// With `stored_roots` a root is stored as soon as it is computed
+    /// ([`Self::emit_stores`]) and its range ends at its last use like any node's.
+    fn schedule(
+        &self,
+        topo: &[Id],
+        roots: &[Id],
+        fusion: &Fusion,
+        stored_roots: bool,
+    ) -> Vec<Id> {
         let mut order: Vec<Id> = topo
             .iter()
             .copied()
@@ -253,7 +299,11 @@ impl<'a> FnEmitter<'a> {
         }
         for r in roots {
             if let Ok(ri) = units.binary_search(r) {
-                uses[ri] = usize::MAX / 2; // a root stays live to the end
+                if !stored_roots {
+                    uses[ri] = usize::MAX / 2; // a root stays live to the end
+                } else if uses[ri] == 0 {
+                    uses[ri] = 1; // its store is its only use
+                }
             }
         }
         let mut ready: Vec<usize> = (0..k)
@@ -293,17 +343,29 @@ impl<'a> FnEmitter<'a> {
     /// writer recurses once per scope: the Panda's Coriolis matrix (≈ 3 900 `let`s)
     /// overflowed rustc's stack in optimized builds with debug info. Blocks bound the
     /// nesting depth by about `n / CHUNK + CHUNK`.
+    /// `stores` are the statements that follow a node's `let` (its value stored into an
+    /// output, [`Self::emit_stores`]); a stored root is not handed on to the end.
     fn chunked(
         &self,
         interior: &[(Id, TokenStream)],
         roots: &[Id],
         fusion: &Fusion,
+        stores: &BTreeMap<Id, Vec<TokenStream>>,
     ) -> TokenStream {
+        let stored = |id: &Id| -> TokenStream {
+            let x = node_ident(*id);
+            let mut s = TokenStream::new();
+            for d in stores.get(id).into_iter().flatten() {
+                s.extend(quote!(#d = #x;));
+            }
+            s
+        };
         if interior.len() <= CHUNK {
             let mut out = TokenStream::new();
             for (id, e) in interior {
                 let x = node_ident(*id);
-                out.extend(quote!(let #x = #e;));
+                let st = stored(id);
+                out.extend(quote!(let #x = #e; #st));
             }
             return out;
         }
@@ -323,7 +385,7 @@ impl<'a> FnEmitter<'a> {
             }
         }
         for r in roots {
-            if chunk_of.contains_key(r) {
+            if chunk_of.contains_key(r) && !stores.contains_key(r) {
                 last_use.insert(*r, usize::MAX);
             }
         }
@@ -333,13 +395,14 @@ impl<'a> FnEmitter<'a> {
             let mut exported = Vec::new();
             for (id, e) in chunk {
                 let x = node_ident(*id);
-                body.extend(quote!(let #x = #e;));
+                let st = stored(id);
+                body.extend(quote!(let #x = #e; #st));
                 if last_use.get(id).is_some_and(|&u| u > c) {
                     exported.push(x);
                 }
             }
             match exported.len() {
-                0 => {}
+                0 => out.extend(quote!({ #body })),
                 1 => {
                     let x = &exported[0];
                     out.extend(quote!(let #x = { #body #x };));

@@ -11,8 +11,9 @@ use super::EmitOptions;
 use crate::derive::regressor::{ColumnKind, SymbolicRegressor};
 use crate::model::Model;
 
-/// `y[i][j] = …` for every non-zero entry of a row-major `rows × width` set of roots
-/// (after zeroing `y`), and the Coulomb columns `sign q̇_i`.
+/// `y[i][j] = …` for every entry of a row-major `rows × width` set of roots, each stored
+/// as soon as it is computed (zeros included: `y` is not cleared first), and the Coulomb
+/// columns `sign q̇_i`.
 fn fill(
     sr: &SymbolicRegressor,
     inputs: &Inputs,
@@ -20,31 +21,22 @@ fn fill(
     width: usize,
     coulomb: &[(usize, usize)],
 ) -> TokenStream {
-    let (body, vals) = FnEmitter::new(&sr.graph, inputs).emit(roots, &["q", "qd", "qdd"]);
-    let mut sets = TokenStream::new();
-    for (k, v) in vals.iter().enumerate() {
-        if sr.graph.as_const(roots[k]) == Some(0.0) {
-            continue;
-        }
+    let dest = |k: usize| {
         let (i, j) = (
             Literal::usize_unsuffixed(k / width),
             Literal::usize_unsuffixed(k % width),
         );
-        sets.extend(quote!(y[#i][#j] = #v;));
-    }
+        quote!(y[#i][#j])
+    };
+    let mut body =
+        FnEmitter::new(&sr.graph, inputs).emit_stores(roots, &["q", "qd", "qdd"], &dest);
     for &(i, j) in coulomb {
         let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
-        sets.extend(quote! {
+        body.extend(quote! {
             y[#i][#j] = if qd[#i] > 0.0 { 1.0 } else if qd[#i] < 0.0 { -1.0 } else { 0.0 };
         });
     }
-    let width = Literal::usize_unsuffixed(width);
-    let rows = Literal::usize_unsuffixed(sr.dof);
-    quote! {
-        *y = [[0.0; #width]; #rows];
-        #body
-        #sets
-    }
+    body
 }
 
 /// The regressor's items for the struct `ty` (see the module docs).
