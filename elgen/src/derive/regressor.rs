@@ -169,18 +169,20 @@ fn times<S: Scalar>(k: f64, x: S) -> S {
 
 /// The spatial force `(n, f)` (moment about the body origin, force, body frame) that
 /// each of the ten parameters of a body with angular velocity `w`, angular acceleration
-/// `wd` and origin acceleration `a` produces per unit value.
-fn force_columns<S: Scalar>(w: &V3<S>, wd: &V3<S>, a: &V3<S>) -> Vec<(V3<S>, V3<S>)> {
+/// `wd` and origin acceleration `a` produces per unit value; `None` for a part that is
+/// zero whatever the state (the mass's moment, the inertia's force), so that numeric
+/// evaluation skips its products (symbolically they vanish anyway).
+fn force_columns<S: Scalar>(w: &V3<S>, wd: &V3<S>, a: &V3<S>) -> Vec<ForceColumn<S>> {
     let mut out = Vec::with_capacity(10);
     // m: f = a
-    out.push((V3::zero(), a.clone()));
+    out.push((None, Some(a.clone())));
     // h_k: f = ω̇ × e_k + ω × (ω × e_k), n = e_k × a
     for k in 0..3 {
         let mut e = [0.0; 3];
         e[k] = 1.0;
         let e = V3::from_f64(e);
         let f = wd.cross(&e).add(&w.cross(&w.cross(&e)));
-        out.push((e.cross(a), f));
+        out.push((Some(e.cross(a)), Some(f)));
     }
     // I (symmetric unit E per entry, Pinocchio's order xx, xy, yy, xz, yz, zz):
     // n = E ω̇ + ω × (E ω)
@@ -190,9 +192,22 @@ fn force_columns<S: Scalar>(w: &V3<S>, wd: &V3<S>, a: &V3<S>) -> Vec<(V3<S>, V3<
         e[c][r] = 1.0;
         let e = M3::from_f64(e);
         let n = e.mul_v(wd).add(&w.cross(&e.mul_v(w)));
-        out.push((n, V3::zero()));
+        out.push((Some(n), None));
     }
     out
+}
+
+/// A parameter's spatial force column `(n, f)`, its structurally zero parts `None`.
+type ForceColumn<S> = (Option<V3<S>>, Option<V3<S>>);
+
+/// `(sw, sv) · (n, f)`, the parts that are `None` left out.
+fn project<S: Scalar>(sw: &V3<S>, sv: &V3<S>, column: &ForceColumn<S>) -> S {
+    match column {
+        (Some(n), Some(f)) => sw.dot(n) + sv.dot(f),
+        (Some(n), None) => sw.dot(n),
+        (None, Some(f)) => sv.dot(f),
+        (None, None) => S::zero(),
+    }
 }
 
 /// The regressor `Y(q, q̇, q̈)` of `model` with gravity `gravity`, `n` rows (coordinates)
@@ -240,8 +255,8 @@ pub fn regressor<S: Scalar>(
             let forces = force_columns(&w[b], &wd[b], &a[b]);
             for (j, sw, sv) in &list {
                 let (coord, k) = coupling(&bodies[*j].drive).expect("moving ancestors only");
-                for (m, (fn_, ff)) in forces.iter().enumerate() {
-                    let t = sw.dot(fn_) + sv.dot(ff);
+                for (m, column) in forces.iter().enumerate() {
+                    let t = project(sw, sv, column);
                     let cur = y[coord][c0 + m].clone();
                     y[coord][c0 + m] = cur + times(k, t);
                 }

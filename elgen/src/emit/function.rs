@@ -255,13 +255,7 @@ impl<'a> FnEmitter<'a> {
     /// the fusion, all ordered by node id.
     /// With `stored_roots` a root is stored as soon as it is computed
     /// ([`Self::emit_stores`]) and its range ends at its last use like any node's.
-    fn schedule(
-        &self,
-        topo: &[Id],
-        roots: &[Id],
-        fusion: &Fusion,
-        stored_roots: bool,
-    ) -> Vec<Id> {
+    fn schedule(&self, topo: &[Id], roots: &[Id], fusion: &Fusion, stored_roots: bool) -> Vec<Id> {
         let mut order: Vec<Id> = topo
             .iter()
             .copied()

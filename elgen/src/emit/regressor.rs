@@ -28,8 +28,7 @@ fn fill(
         );
         quote!(y[#i][#j])
     };
-    let mut body =
-        FnEmitter::new(&sr.graph, inputs).emit_stores(roots, &["q", "qd", "qdd"], &dest);
+    let mut body = FnEmitter::new(&sr.graph, inputs).emit_stores(roots, &["q", "qd", "qdd"], &dest);
     for &(i, j) in coulomb {
         let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
         body.extend(quote! {

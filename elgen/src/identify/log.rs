@@ -112,69 +112,155 @@ pub fn read_log(file: &Path, text: &str, n: usize) -> Result<Samples, IdentifyEr
     if positions_only {
         ignored.retain(|c| c != "t");
     }
+    let layout = Layout {
+        names: &names,
+        index: &index,
+        time: positions_only.then_some(time).flatten(),
+        n,
+    };
+    // the sample lines, parsed in chunks on all cores and joined in order (the first
+    // error in the file is the first chunk's that has one)
+    let lines: Vec<(usize, &str)> = lines.collect();
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .min(lines.len().div_ceil(PARSE_CHUNK_LINES))
+        .max(1);
+    let per = lines.len().div_ceil(threads).max(1);
+    let parts: Vec<Result<Part, (usize, String)>> = if threads == 1 {
+        vec![layout.parse(&lines)]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = lines
+                .chunks(per)
+                .map(|chunk| scope.spawn(|| layout.parse(chunk)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        })
+    };
     let mut s = Samples {
         ignored_columns: ignored,
         ..Samples::default()
     };
     // positions only: (line, t) of each sample
     let mut times: Vec<(usize, f64)> = Vec::new();
-    for (line, text) in lines {
-        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
-        if fields.len() != names.len() {
-            return Err(err(
-                Some(line),
-                format!("{} fields, the header has {}", fields.len(), names.len()),
-            ));
-        }
-        let get = |g: usize| -> Result<Vec<f64>, IdentifyError> {
-            (0..n)
-                .map(|i| {
-                    let field = index[g][i];
-                    let v: f64 = fields[field].parse().map_err(|_| {
-                        err(
-                            Some(line),
-                            format!(
-                                "column `{}`: `{}` is not a number",
-                                names[field], fields[field]
-                            ),
-                        )
-                    })?;
-                    if v.is_finite() {
-                        Ok(v)
-                    } else {
-                        Err(err(
-                            Some(line),
-                            format!("column `{}`: {v} is not finite", names[field]),
-                        ))
-                    }
-                })
-                .collect()
-        };
-        s.q.push(get(0)?);
-        if positions_only {
-            let field = time.expect("positions-only logs have a time column");
-            let t: f64 = fields[field]
-                .parse()
-                .ok()
-                .filter(|t: &f64| t.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        Some(line),
-                        format!("column `t`: `{}` is not a finite number", fields[field]),
-                    )
-                })?;
-            times.push((line, t));
-        } else {
-            s.qd.push(get(1)?);
-            s.qdd.push(get(2)?);
-        }
-        s.tau.push(get(3)?);
+    for part in parts {
+        let mut part = part.map_err(|(line, message)| err(Some(line), message))?;
+        s.q.append(&mut part.q);
+        s.qd.append(&mut part.qd);
+        s.qdd.append(&mut part.qdd);
+        s.tau.append(&mut part.tau);
+        times.append(&mut part.times);
     }
     if positions_only {
         differentiate(&mut s, &times, DIFFERENTIATION_WINDOW)
             .map_err(|(line, message)| err(line, message))?;
     }
     Ok(s)
+}
+
+/// Fewest sample lines worth a thread of their own when parsing.
+const PARSE_CHUNK_LINES: usize = 4096;
+
+/// Where each quantity is in a log's lines.
+struct Layout<'h> {
+    /// The header's column names.
+    names: &'h [&'h str],
+    /// `index[g][i]`: the field of quantity `g` (q, qd, qdd, tau) of coordinate `i`.
+    index: &'h [Vec<usize>],
+    /// For a positions-only log, the field of `t`.
+    time: Option<usize>,
+    /// Coordinates.
+    n: usize,
+}
+
+/// The samples of some consecutive lines of a log.
+#[derive(Default)]
+struct Part {
+    q: Vec<Vec<f64>>,
+    qd: Vec<Vec<f64>>,
+    qdd: Vec<Vec<f64>>,
+    tau: Vec<Vec<f64>>,
+    times: Vec<(usize, f64)>,
+}
+
+impl Layout<'_> {
+    /// Parses `lines` (1-based line number, text), or the first error as (line, message).
+    fn parse(&self, lines: &[(usize, &str)]) -> Result<Part, (usize, String)> {
+        let n = self.n;
+        let mut p = Part {
+            q: Vec::with_capacity(lines.len()),
+            tau: Vec::with_capacity(lines.len()),
+            ..Part::default()
+        };
+        if self.time.is_none() {
+            p.qd.reserve(lines.len());
+            p.qdd.reserve(lines.len());
+        }
+        let mut fields: Vec<&str> = Vec::with_capacity(self.names.len());
+        for &(line, text) in lines {
+            fields.clear();
+            fields.extend(text.split(',').map(str::trim));
+            if fields.len() != self.names.len() {
+                return Err((
+                    line,
+                    format!(
+                        "{} fields, the header has {}",
+                        fields.len(),
+                        self.names.len()
+                    ),
+                ));
+            }
+            let get = |g: usize| -> Result<Vec<f64>, (usize, String)> {
+                (0..n)
+                    .map(|i| {
+                        let field = self.index[g][i];
+                        let v: f64 = fields[field].parse().map_err(|_| {
+                            (
+                                line,
+                                format!(
+                                    "column `{}`: `{}` is not a number",
+                                    self.names[field], fields[field]
+                                ),
+                            )
+                        })?;
+                        if v.is_finite() {
+                            Ok(v)
+                        } else {
+                            Err((
+                                line,
+                                format!("column `{}`: {v} is not finite", self.names[field]),
+                            ))
+                        }
+                    })
+                    .collect()
+            };
+            p.q.push(get(0)?);
+            match self.time {
+                Some(field) => {
+                    let t: f64 = fields[field]
+                        .parse()
+                        .ok()
+                        .filter(|t: &f64| t.is_finite())
+                        .ok_or_else(|| {
+                            (
+                                line,
+                                format!("column `t`: `{}` is not a finite number", fields[field]),
+                            )
+                        })?;
+                    p.times.push((line, t));
+                }
+                None => {
+                    p.qd.push(get(1)?);
+                    p.qdd.push(get(2)?);
+                }
+            }
+            p.tau.push(get(3)?);
+        }
+        Ok(p)
+    }
 }
 
 /// Samples in the Savitzky–Golay window of a positions-only log (odd).
