@@ -21,6 +21,7 @@ use crate::derive::regressor::{regressor_numeric, Column};
 use crate::model::Model;
 
 pub mod consistent;
+pub mod excite;
 mod log;
 
 pub use log::{read_log, Samples, DIFFERENTIATION_WINDOW, SAMPLING_JITTER};

@@ -69,6 +69,43 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Write an exciting trajectory for identification: a Fourier series per joint whose
+    /// coefficients minimise the condition number of the base regressor within the joint
+    /// limits (docs/identification.md), as CSV `t,q1…,qd1…,qdd1…` over one period.
+    Excite {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Harmonics of each joint's Fourier series.
+        #[arg(long, default_value_t = 5)]
+        harmonics: usize,
+        /// Fundamental frequency [Hz] (the period is its inverse).
+        #[arg(long, default_value_t = 0.1)]
+        frequency: f64,
+        /// Sample rate of the output [Hz]; above twice the highest harmonic's frequency.
+        #[arg(long, default_value_t = 100.0)]
+        rate: f64,
+        /// Evaluations of the condition number the optimiser may spend.
+        #[arg(long, default_value_t = 2000)]
+        iterations: usize,
+        /// Seed of the random start and of the optimiser's steps.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Instants of one period the condition number is evaluated at.
+        #[arg(long, default_value_t = 100)]
+        points: usize,
+        /// Fraction of each joint's range kept free at each end.
+        #[arg(long, default_value_t = 0.05)]
+        margin: f64,
+        /// Acceleration limit for every joint [rad/s² or m/s²] (default none).
+        #[arg(long, value_name = "ACCELERATION")]
+        max_acceleration: Option<f64>,
+        /// Excite the armature, viscous and Coulomb friction columns too.
+        #[arg(long)]
+        friction: bool,
+        /// Write the trajectory (CSV) here instead of standard output; never an input.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
     /// Evaluate M, C, C q̇, G (and τ with --qdd) at one state, without compiling anything.
     Eval {
         #[command(flatten)]
@@ -200,6 +237,7 @@ macro_rules! tell {
     };
 }
 
+mod excite;
 mod identify;
 
 /// A CLI error: a message with its context, printed as `elgen: …`.
@@ -293,6 +331,33 @@ fn main() -> ExitCode {
             consistent,
             out,
         }) => identify::run(&model, log.as_deref(), friction, consistent, out.as_deref()),
+        Some(Command::Excite {
+            model,
+            harmonics,
+            frequency,
+            rate,
+            iterations,
+            seed,
+            points,
+            margin,
+            max_acceleration,
+            friction,
+            out,
+        }) => excite::run(
+            &model,
+            &elgen::identify::excite::ExciteSpec {
+                harmonics,
+                frequency,
+                rate,
+                points,
+                margin,
+                acceleration: max_acceleration,
+                seed,
+                iterations,
+                friction,
+            },
+            out.as_deref(),
+        ),
         Some(Command::Eval {
             model,
             q,
