@@ -73,7 +73,12 @@ fn assert_within_limits(ex: &Excitation, model: &Model, name: &str) {
             );
             if let Some(v) = c.limits.velocity.filter(|v| *v > 0.0) {
                 assert_eq!(l.velocity, Some(v));
-                assert!(qd[i].abs() <= v, "{name}: {} velocity {} > {v}", c.name, qd[i]);
+                assert!(
+                    qd[i].abs() <= v,
+                    "{name}: {} velocity {} > {v}",
+                    c.name,
+                    qd[i]
+                );
             }
             assert!(q[i].is_finite() && qd[i].is_finite() && qdd[i].is_finite());
         }
@@ -192,11 +197,11 @@ fn same_seed_same_csv() {
 }
 
 /// Torques along the optimised trajectory from the model's own inverse dynamics,
-/// appended as `tau1…taun`, identified by `identify_log`: without noise the least-squares
-/// solution is the model's base parameters up to rounding amplified by the conditioning,
-/// `|β − β₀| ≤ 1e-12 · cond · max|β₀|` (the torques are exact to about 1e-15 relative,
-/// the CSV's numbers round-trip exactly; the bound of the noise-free UR5 test of
-/// `identify.rs`).
+/// appended as `tau1…taun`, identified by `identify_log`. The CSV's numbers round-trip
+/// exactly and the torques are the exact `Y_base β₀` up to the rounding of the recursive
+/// Newton–Euler sums (a few tens of ε of the largest term), so the data are consistent
+/// and the least-squares error is that rounding amplified by the condition number:
+/// `|β − β₀| ≤ 64 ε · cond · max|β₀|`, `cond` the one `identify` reports.
 #[test]
 fn identification_along_the_trajectory_recovers_the_base_parameters() {
     for (name, model) in [("ur5", ur5()), ("panda", panda())] {
@@ -235,7 +240,7 @@ fn identification_along_the_trajectory_recovers_the_base_parameters() {
         assert_eq!(fit.ignored_columns, ["t"]);
         assert_eq!(id.samples, 200);
         let scale = id.nominal.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-        let tol = 1e-12 * id.condition * scale;
+        let tol = 64.0 * f64::EPSILON * id.condition * scale;
         let worst = id
             .beta
             .iter()
@@ -329,7 +334,15 @@ fn cli_writes_the_trajectory_and_refuses_bad_specs() {
     let o = common::elgen()
         .arg("excite")
         .arg(&urdf)
-        .args(["--iterations", "10", "--points", "40", "--rate", "20", "--out"])
+        .args([
+            "--iterations",
+            "10",
+            "--points",
+            "40",
+            "--rate",
+            "20",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();

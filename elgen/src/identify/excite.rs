@@ -177,7 +177,9 @@ pub enum ExciteError {
     Regressor(#[from] RegressorError),
     /// A sample of the result breaks a limit (an error of this module: the limits hold by
     /// construction).
-    #[error("internal error: joint `{joint}` breaks its {what} limit at t = {t} s ({value} vs {limit})")]
+    #[error(
+        "internal error: joint `{joint}` breaks its {what} limit at t = {t} s ({value} vs {limit})"
+    )]
     LimitViolated {
         /// The coordinate.
         joint: String,
@@ -307,7 +309,8 @@ fn check_spec(spec: &ExciteSpec) -> Result<(), ExciteError> {
         return Err(ExciteError::Rate(spec.rate));
     }
     let highest = spec.harmonics as f64 * spec.frequency;
-    if !(spec.rate > 2.0 * highest) {
+    // both finite and positive here
+    if spec.rate <= 2.0 * highest {
         return Err(ExciteError::RateTooLow {
             rate: spec.rate,
             harmonics: spec.harmonics,
@@ -429,7 +432,8 @@ impl Problem<'_> {
                 *x *= s;
             }
             let slack = (h - s * p).max(0.0) * ROOM;
-            c.offsets.push(l.center() + v[2 * k].clamp(-1.0, 1.0) * slack);
+            c.offsets
+                .push(l.center() + v[2 * k].clamp(-1.0, 1.0) * slack);
             c.a.push(a);
             c.b.push(b);
         }
@@ -453,7 +457,10 @@ impl Problem<'_> {
             }
         }
         for col in 0..nb {
-            let norm = (0..rows).map(|r| w[(r, col)] * w[(r, col)]).sum::<f64>().sqrt();
+            let norm = (0..rows)
+                .map(|r| w[(r, col)] * w[(r, col)])
+                .sum::<f64>()
+                .sqrt();
             if !(norm.is_finite() && norm > 0.0) {
                 return f64::INFINITY;
             }
@@ -672,19 +679,20 @@ impl Excitation {
                     limit,
                 };
                 let (lo, hi) = (l.lower + l.margin, l.upper - l.margin);
-                if !(q[i] >= lo) {
+                // a NaN breaks every limit
+                if q[i].is_nan() || q[i] < lo {
                     return Err(violation("lower position", q[i], lo));
                 }
-                if !(q[i] <= hi) {
+                if q[i] > hi {
                     return Err(violation("upper position", q[i], hi));
                 }
                 if let Some(v) = l.velocity {
-                    if !(qd[i].abs() <= v) {
+                    if qd[i].is_nan() || qd[i].abs() > v {
                         return Err(violation("velocity", qd[i], v));
                     }
                 }
                 if let Some(a) = l.acceleration {
-                    if !(qdd[i].abs() <= a) {
+                    if qdd[i].is_nan() || qdd[i].abs() > a {
                         return Err(violation("acceleration", qdd[i], a));
                     }
                 }

@@ -26,7 +26,8 @@ pub(crate) fn run(args: &ModelArgs, spec: &ExciteSpec, out: Option<&Path>) -> Re
         ex.evaluations
     );
     for (l, u) in ex.limits.iter().zip(ex.limit_use()) {
-        let fraction = |x: Option<f64>| x.map_or("no limit".to_string(), |x| format!("{:.1} %", 100.0 * x));
+        let fraction =
+            |x: Option<f64>| x.map_or("no limit".to_string(), |x| format!("{:.1} %", 100.0 * x));
         tell!(
             "elgen:   {}: position {:.1} % of the half range{} (margin {:.1} %), velocity {}, acceleration {}",
             one_line(&l.name),
