@@ -122,6 +122,63 @@ fn condition_number_decreases_within_the_limits() {
     assert_eq!(robots[1].1.dof(), 7);
 }
 
+/// Continuous joints get ±π around zero; an acceleration limit holds at every sample too.
+#[test]
+fn continuous_joints_and_an_acceleration_limit() {
+    let model = load(
+        &corpus().join("double_pendulum_continuous.urdf"),
+        &ModelOptions::default(),
+    );
+    let ex = optimize(&model, &spec(40)).unwrap();
+    for l in &ex.limits {
+        assert!(!l.from_model);
+        assert_eq!(
+            (l.lower, l.upper),
+            (-std::f64::consts::PI, std::f64::consts::PI)
+        );
+    }
+    assert!(ex.condition < ex.initial_condition);
+    assert_within_limits(&ex, &model, "double_pendulum_continuous");
+
+    let model = ur5();
+    let s = ExciteSpec {
+        acceleration: Some(0.5),
+        ..spec(40)
+    };
+    let ex = optimize(&model, &s).unwrap();
+    assert!(ex.condition < ex.initial_condition);
+    assert_within_limits(&ex, &model, "ur5 (acceleration limit)");
+    let mut largest = 0.0_f64;
+    for t in ex.times() {
+        let (_, _, qdd) = ex.sample(t);
+        for a in qdd {
+            assert!(a.abs() <= 0.5, "|q̈| = {} at t = {t}", a.abs());
+            largest = largest.max(a.abs());
+        }
+    }
+    let used = ex.limit_use();
+    let reported = used
+        .iter()
+        .map(|u| u.acceleration.unwrap())
+        .fold(0.0, f64::max);
+    assert_eq!(reported, largest / 0.5);
+
+    // a frequency at which the accelerations of a joint without velocity limit overflow
+    let e = optimize(
+        &load(
+            &corpus().join("double_pendulum_continuous.urdf"),
+            &ModelOptions::default(),
+        ),
+        &ExciteSpec {
+            frequency: 1e200,
+            rate: 1e202,
+            ..spec(5)
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(e, ExciteError::NotFinite { .. }), "{e}");
+}
+
 /// `q̇` and `q̈` of `sample` against central differences of `q` and `q̇` with step `h`:
 /// the truncation error of a central difference is at most `h²/6 · max|f'''|`, with
 /// `max|q'''| ≤ Σ_k (|a|+|b|) (kω)²` and `max|q''''| ≤ Σ_k (|a|+|b|) (kω)³` from the

@@ -138,7 +138,7 @@ pub enum ExciteError {
         period: f64,
     },
     /// Too few or too many evaluation points.
-    #[error("{points} evaluation points: between {min} and {MAX_POINTS} are needed ({harmonics} harmonics need at least 2K + 1 = {}, {parameters} base parameters of {dof} coordinates at least {} points)", 2 * harmonics + 1, parameters.div_ceil((*dof).max(1)))]
+    #[error("{points} evaluation points: between {min} and {MAX_POINTS} are needed ({harmonics} harmonics need at least 2K + 1 = {}, {parameters} base parameters of {dof} coordinates at least {} points)", harmonics.saturating_mul(2).saturating_add(1), parameters.div_ceil((*dof).max(1)))]
     Points {
         /// Points asked for.
         points: usize,
@@ -175,6 +175,15 @@ pub enum ExciteError {
     /// The base parameters could not be determined.
     #[error(transparent)]
     Regressor(#[from] RegressorError),
+    /// A sample of the result is not finite: `f64` overflows for the frequency and
+    /// harmonics asked for.
+    #[error("joint `{joint}`: the trajectory is not finite at t = {t} s (its accelerations grow as (K·2πf)² times the range: lower --frequency or --harmonics)")]
+    NotFinite {
+        /// The coordinate.
+        joint: String,
+        /// The instant.
+        t: f64,
+    },
     /// A sample of the result breaks a limit (an error of this module: the limits hold by
     /// construction).
     #[error(
@@ -518,7 +527,8 @@ fn evaluate(c: &Coefficients, omega: f64, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f6
 /// # Errors
 /// A spec out of range (no harmonics, a non-positive frequency or rate, a rate at or below
 /// `2 K f`, too few evaluation points), a model without a kinematic tree or coordinates, a
-/// joint range with no room for the margin, or base parameters that cannot be determined.
+/// joint range with no room for the margin, base parameters that cannot be determined, or
+/// a trajectory that overflows `f64` (an extreme frequency).
 pub fn optimize_with_progress(
     model: &Model,
     spec: &ExciteSpec,
@@ -536,7 +546,8 @@ pub fn optimize_with_progress(
     let columns = columns(model, spec.friction);
     let base = base_parameters(model, &columns).map_err(RegressorError::from)?;
     let n = model.dof();
-    let min_points = (2 * spec.harmonics + 1).max(base.len().div_ceil(n));
+    let min_points =
+        (spec.harmonics.saturating_mul(2).saturating_add(1)).max(base.len().div_ceil(n));
     if spec.points < min_points || spec.points > MAX_POINTS {
         return Err(ExciteError::Points {
             points: spec.points,
@@ -678,21 +689,26 @@ impl Excitation {
                     value,
                     limit,
                 };
+                if !(q[i].is_finite() && qd[i].is_finite() && qdd[i].is_finite()) {
+                    return Err(ExciteError::NotFinite {
+                        joint: crate::text::comment_text(&l.name),
+                        t,
+                    });
+                }
                 let (lo, hi) = (l.lower + l.margin, l.upper - l.margin);
-                // a NaN breaks every limit
-                if q[i].is_nan() || q[i] < lo {
+                if q[i] < lo {
                     return Err(violation("lower position", q[i], lo));
                 }
                 if q[i] > hi {
                     return Err(violation("upper position", q[i], hi));
                 }
                 if let Some(v) = l.velocity {
-                    if qd[i].is_nan() || qd[i].abs() > v {
+                    if qd[i].abs() > v {
                         return Err(violation("velocity", qd[i], v));
                     }
                 }
                 if let Some(a) = l.acceleration {
-                    if qdd[i].is_nan() || qdd[i].abs() > a {
+                    if qdd[i].abs() > a {
                         return Err(violation("acceleration", qdd[i], a));
                     }
                 }

@@ -29,11 +29,13 @@ pub(crate) fn run(args: &ModelArgs, spec: &ExciteSpec, out: Option<&Path>) -> Re
         let fraction =
             |x: Option<f64>| x.map_or("no limit".to_string(), |x| format!("{:.1} %", 100.0 * x));
         tell!(
-            "elgen:   {}: position {:.1} % of the half range{} (margin {:.1} %), velocity {}, acceleration {}",
+            "elgen:   {}: position {:.1} % of the half range [{}, {}]{} (at most {:.1} % with the margin), velocity {}, acceleration {}",
             one_line(&l.name),
             100.0 * u.position,
-            if l.from_model { "" } else { " ±π rad / ±0.5 m, no limits in the model" },
-            100.0 * spec.margin,
+            l.lower,
+            l.upper,
+            if l.from_model { "" } else { " (the model has no limits there)" },
+            100.0 * (1.0 - 2.0 * spec.margin),
             fraction(u.velocity),
             fraction(u.acceleration)
         );
