@@ -68,9 +68,9 @@ const SIGMA_MIN: f64 = 1e-6;
 pub struct ExciteSpec {
     /// Harmonics `K` of each joint's Fourier series.
     pub harmonics: usize,
-    /// Fundamental frequency `f` [Hz]; the period is `1/f`.
+    /// Fundamental frequency `f`, in Hz; the period is `1/f`.
     pub frequency: f64,
-    /// Sample rate of the output [Hz]; it must exceed `2 K f` (Nyquist: more than two
+    /// Sample rate of the output, in Hz; it must exceed `2 K f` (Nyquist: more than two
     /// samples per period of the highest harmonic).
     pub rate: f64,
     /// Instants of one period at which the condition number is evaluated; at least
@@ -631,7 +631,7 @@ impl Excitation {
         }
     }
 
-    /// The period `1/f` [s].
+    /// The period `1/f`, in seconds.
     pub fn period(&self) -> f64 {
         1.0 / self.spec.frequency
     }
