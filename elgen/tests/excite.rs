@@ -179,6 +179,35 @@ fn continuous_joints_and_an_acceleration_limit() {
     assert!(matches!(e, ExciteError::NotFinite { .. }), "{e}");
 }
 
+/// The result is the best of every point evaluated, restarts included: the same seed with
+/// a larger budget never gives a worse trajectory. (One harmonic of the double pendulum:
+/// each run converges within a few hundred evaluations.)
+#[test]
+fn restarts_keep_the_best() {
+    let model = load(
+        &corpus().join("double_pendulum_continuous.urdf"),
+        &ModelOptions::default(),
+    );
+    let mut last = f64::INFINITY;
+    for budget in [50, 500, 3000] {
+        let ex = optimize(
+            &model,
+            &ExciteSpec {
+                harmonics: 1,
+                ..spec(budget)
+            },
+        )
+        .unwrap();
+        assert_eq!(ex.evaluations, budget);
+        assert!(ex.condition <= last, "{budget}: {} > {last}", ex.condition);
+        last = ex.condition;
+        if budget == 3000 {
+            assert!(ex.restarts > 0);
+            assert_within_limits(&ex, &model, "double_pendulum_continuous");
+        }
+    }
+}
+
 /// `q̇` and `q̈` of `sample` against central differences of `q` and `q̇` with step `h`:
 /// the truncation error of a central difference is at most `h²/6 · max|f'''|`, with
 /// `max|q'''| ≤ Σ_k (|a|+|b|) (kω)²` and `max|q''''| ≤ Σ_k (|a|+|b|) (kω)³` from the

@@ -41,8 +41,9 @@
 //! limits); each step adds a Gaussian step of size `σ` (initially 0.3) to every variable,
 //! keeps it when the condition number decreases, and multiplies `σ` by `e^{0.8/d}` on a
 //! success and `e^{−0.2/d}` on a failure (`d = 1 + m/2` for `m` variables: constant when
-//! one step in five succeeds); it stops after [`ExciteSpec::iterations`] evaluations or when
-//! `σ` falls below 1e-6.
+//! one step in five succeeds). When `σ` falls below 1e-6 the run has converged and the
+//! strategy restarts from a new random point with `σ = 0.3`; after
+//! [`ExciteSpec::iterations`] evaluations the best point of all runs is the result.
 
 use crate::derive::base_parameters::{base_parameters, BaseParameters};
 use crate::derive::regressor::{columns, regressor_numeric, Column, RegressorError};
@@ -60,7 +61,7 @@ const ROOM: f64 = 1.0 - 1e-9;
 /// Initial step size of the evolution strategy (dimensionless variables).
 const SIGMA0: f64 = 0.3;
 
-/// The evolution strategy stops when its step size is below this.
+/// The evolution strategy restarts when its step size is below this.
 const SIGMA_MIN: f64 = 1e-6;
 
 /// What trajectory to look for.
@@ -267,6 +268,8 @@ pub struct Excitation {
     pub condition: f64,
     /// Evaluations of the condition number.
     pub evaluations: usize,
+    /// Restarts of the evolution strategy (each after its step size fell below 1e-6).
+    pub restarts: usize,
     /// Base parameters of the regressor.
     pub parameters: usize,
 }
@@ -582,7 +585,22 @@ pub fn optimize_with_progress(
     let (up, down) = ((0.8 / d).exp(), (-0.2 / d).exp());
     let mut sigma = SIGMA0;
     let mut y = vec![0.0; m];
-    while evaluations < budget && sigma >= SIGMA_MIN {
+    // the best point of the runs that have ended (restarts)
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    let mut restarts = 0;
+    while evaluations < budget {
+        if sigma < SIGMA_MIN {
+            // converged: restart from a new random point, keeping the best so far
+            if best.as_ref().is_none_or(|(_, fb)| fx < *fb) {
+                best = Some((x.clone(), fx));
+            }
+            x = (0..m).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            fx = problem.condition(&problem.coefficients(&x));
+            evaluations += 1;
+            sigma = SIGMA0;
+            restarts += 1;
+            continue;
+        }
         for (yi, xi) in y.iter_mut().zip(&x) {
             *yi = xi + sigma * rng.normal();
         }
@@ -594,6 +612,11 @@ pub fn optimize_with_progress(
             sigma *= up;
         } else {
             sigma *= down;
+        }
+    }
+    if let Some((xb, fb)) = best {
+        if fb <= fx {
+            (x, fx) = (xb, fb);
         }
     }
     let c = problem.coefficients(&x);
@@ -608,6 +631,7 @@ pub fn optimize_with_progress(
         initial_condition: initial,
         condition: fx,
         evaluations,
+        restarts,
         parameters: problem.base.len(),
     };
     ex.check_limits()?;

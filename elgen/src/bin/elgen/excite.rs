@@ -18,12 +18,13 @@ pub(crate) fn run(args: &ModelArgs, spec: &ExciteSpec, out: Option<&Path>) -> Re
     })?;
     let seconds = start.elapsed().as_secs_f64();
     tell!(
-        "elgen: condition number of the column-normalized base regressor ({} base parameters, {} points): {:.3e} → {:.3e} ({} evaluations, {seconds:.1} s)",
+        "elgen: condition number of the column-normalized base regressor ({} base parameters, {} points): {:.3e} → {:.3e} ({} evaluations, {} restarts, {seconds:.1} s)",
         ex.parameters,
         spec.points,
         ex.initial_condition,
         ex.condition,
-        ex.evaluations
+        ex.evaluations,
+        ex.restarts
     );
     for (l, u) in ex.limits.iter().zip(ex.limit_use()) {
         let fraction =
