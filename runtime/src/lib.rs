@@ -12,7 +12,11 @@
 //! - [`mod@reference`] (feature `reference-models`): the hand-written two-link arm and its
 //!   barriers, the test oracle of the runtime's own tests (the model generated from
 //!   `robots/two_link.urdf` runs the same scenarios in `elgen-tests`).
-#![forbid(unsafe_code)]
+//! - [`isa`]: generated functions run compiled for AVX2 and FMA where the CPU has them.
+//!
+//! No `unsafe` outside [`isa`] (`deny(unsafe_code)`; [`isa`] holds the one block, the call
+//! of the AVX2 + FMA variant after the CPU was checked).
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it rejects NaN, which `x <= 0.0` would let through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -21,6 +25,7 @@ pub mod barrier;
 pub mod control;
 pub mod dynamics;
 pub mod filter;
+pub mod isa;
 pub mod math;
 pub mod metrics;
 pub mod nftsm;

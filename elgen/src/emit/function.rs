@@ -50,6 +50,9 @@ pub struct FnEmitter<'a> {
     graph: &'a Graph,
     inputs: &'a Inputs,
     params_base: TokenStream,
+    /// The type whose `fma` fused products call (`elgen_runtime::isa::Arith`), or `None`
+    /// for `math::fma`.
+    arith: Option<TokenStream>,
 }
 
 impl<'a> FnEmitter<'a> {
@@ -59,7 +62,15 @@ impl<'a> FnEmitter<'a> {
             graph,
             inputs,
             params_base: quote!(self),
+            arith: None,
         }
+    }
+
+    /// Fused products as `A::fma(…)` for the type parameter `A: elgen_runtime::isa::Arith`
+    /// of a kernel (`elgen_runtime::isa::dispatch`) instead of `math::fma(…)`.
+    pub fn with_arith(mut self, arith: TokenStream) -> Self {
+        self.arith = Some(arith);
+        self
     }
 
     /// Read the runtime parameters as fields of `base` (e.g. `self.model`) instead of
@@ -471,7 +482,10 @@ impl<'a> FnEmitter<'a> {
         let (a, b, c) = (self.operand(f.a), self.operand(f.b), self.operand(f.c));
         let a = if f.neg_product { quote!(-#a) } else { a };
         let c = if f.neg_addend { quote!(-#c) } else { c };
-        quote!(#rt::math::fma(#a, #b, #c))
+        match &self.arith {
+            Some(arith) => quote!(#arith::fma(#a, #b, #c)),
+            None => quote!(#rt::math::fma(#a, #b, #c)),
+        }
     }
 
     fn operand(&self, id: Id) -> TokenStream {

@@ -28,7 +28,9 @@ fn fill(
         );
         quote!(y[#i][#j])
     };
-    let mut body = FnEmitter::new(&sr.graph, inputs).emit_stores(roots, &["q", "qd", "qdd"], &dest);
+    let mut body = FnEmitter::new(&sr.graph, inputs)
+        .with_arith(quote!(A))
+        .emit_stores(roots, &["q", "qd", "qdd"], &dest);
     for &(i, j) in coulomb {
         let (i, j) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
         body.extend(quote! {
@@ -112,7 +114,33 @@ pub fn regressor_tokens(model: &Model, sr: &SymbolicRegressor, opts: &EmitOption
     } else {
         quote!(#[automatically_derived])
     };
+    let kernel = format_ident!("{ty}RegressorKernel");
+    let kernel_base = format_ident!("{ty}RegressorBaseKernel");
+    let kernel_items = [
+        (&kernel, &p_lit, quote!(regressor_with)),
+        (&kernel_base, &b_lit, quote!(regressor_base_with)),
+    ]
+    .map(|(k, width, with)| {
+        quote! {
+            /// Arguments of a dispatched regressor call (`elgen_runtime::isa`).
+            struct #k<'a> {
+                q: &'a #vec_n,
+                qd: &'a #vec_n,
+                qdd: &'a #vec_n,
+                y: &'a mut [[f64; #width]; #n],
+            }
+            impl #rt::isa::Kernel for #k<'_> {
+                type Output = ();
+                #[inline(always)]
+                fn run<A: #rt::isa::Arith>(self) {
+                    #ty::#with::<A>(self.q, self.qd, self.qdd, self.y)
+                }
+            }
+        }
+    });
     quote! {
+        #(#kernel_items)*
+
         #derived
         #[allow(clippy::all, clippy::pedantic, unused_parens)]
         impl #ty {
@@ -127,10 +155,18 @@ pub fn regressor_tokens(model: &Model, sr: &SymbolicRegressor, opts: &EmitOption
             pub const BASE_COLUMNS: [&'static str; #b_lit] = [#(#base_cols),*];
             #[doc = #doc_y]
             pub fn regressor(q: &#vec_n, qd: &#vec_n, qdd: &#vec_n, y: &mut [[f64; #p_lit]; #n]) {
-                #full
+                #rt::isa::dispatch(#kernel { q, qd, qdd, y })
             }
             #[doc = #doc_base]
             pub fn regressor_base(q: &#vec_n, qd: &#vec_n, qdd: &#vec_n, y: &mut [[f64; #b_lit]; #n]) {
+                #rt::isa::dispatch(#kernel_base { q, qd, qdd, y })
+            }
+            #[inline(always)]
+            fn regressor_with<A: #rt::isa::Arith>(q: &#vec_n, qd: &#vec_n, qdd: &#vec_n, y: &mut [[f64; #p_lit]; #n]) {
+                #full
+            }
+            #[inline(always)]
+            fn regressor_base_with<A: #rt::isa::Arith>(q: &#vec_n, qd: &#vec_n, qdd: &#vec_n, y: &mut [[f64; #b_lit]; #n]) {
                 #base
             }
             /// The base parameters `β` (`BASE_PARAMETERS`) of a full parameter vector `π`.
