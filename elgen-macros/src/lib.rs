@@ -184,7 +184,11 @@ mod tests {
         let mut traits = Vec::new();
         for item in &file.items {
             if let syn::Item::Impl(i) = item {
-                if let Some((_, path, _)) = &i.trait_ {
+                // the user's struct; the kernel structs of run-time dispatch are the
+                // macro's own
+                let on_spring =
+                    matches!(&*i.self_ty, syn::Type::Path(p) if p.path.is_ident("Spring"));
+                if let (Some((_, path, _)), true) = (&i.trait_, on_spring) {
                     let marked = i
                         .attrs
                         .iter()

@@ -10,6 +10,7 @@
 
 pub mod barrier;
 pub mod controller_crate;
+mod dispatch;
 mod function;
 pub mod regressor;
 pub mod tree;
@@ -284,8 +285,11 @@ pub fn dynamics_tokens_with(
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
         runtime: quote!(#rt),
     };
+    // every body is generic over the arithmetic `A` of `elgen_runtime::isa` (dispatch.rs)
     let emit = |roots: &[crate::sym::Id], args: &[&str]| {
-        FnEmitter::new(&sd.graph, &inputs).emit(roots, args)
+        FnEmitter::new(&sd.graph, &inputs)
+            .with_arith(quote!(A))
+            .emit(roots, args)
     };
 
     let unrolled = n <= UNROLL_MAX_DOF;
@@ -410,11 +414,10 @@ pub fn dynamics_tokens_with(
         })
         .collect();
 
-    let dynamics_impl = dynamics_impl(
+    let (bodies, kernels, methods) = dispatch::dispatched(
         &quote!(#rt),
         &ty,
         &n_lit,
-        quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]),
         DynamicsBodies {
             m,
             c,
@@ -437,8 +440,18 @@ pub fn dynamics_tokens_with(
             }),
         },
     );
+    let allow = quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]);
+    let dynamics_impl = dynamics_impl(&quote!(#rt), &ty, &n_lit, allow.clone(), bodies);
     quote! {
         #items
+
+        #kernels
+
+        #derived
+        #allow
+        impl #ty {
+            #methods
+        }
 
         #derived
         #dynamics_impl
