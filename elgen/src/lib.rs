@@ -39,6 +39,7 @@ pub mod macro_support;
 pub mod model;
 pub mod naming;
 pub mod pipeline;
+mod rng;
 pub mod scalar;
 pub mod sym;
 pub mod text;

@@ -28,6 +28,7 @@
 
 use super::regressor::{regressor_numeric, Column};
 use crate::model::{JointKind, Model};
+use crate::rng::Rng;
 
 /// Rank tolerance of the unit-norm scaled stacked regressor (see the module docs).
 pub const RANK_TOL: f64 = 1e-7;
@@ -140,22 +141,6 @@ fn round_sig(x: f64) -> f64 {
     format!("{:.*e}", (DIGITS - 1) as usize, x)
         .parse()
         .expect("a formatted float parses")
-}
-
-/// A small deterministic generator (splitmix64).
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
 }
 
 /// A random state: positions within the joint limits (revolute joints without them in

@@ -82,7 +82,7 @@ pub fn form_note(model: &Model, form: Form) -> String {
         };
         format!(
             "rolled form ({why}): constant tables and the recursive algorithms of \
-             `elgen_runtime::tree` (`--form unrolled` for straight-line code)"
+             `elgen_runtime::tree` (generate with `--form unrolled` or `Config::form` for straight-line code)"
         )
     } else {
         let why = match form {
@@ -91,7 +91,7 @@ pub fn form_note(model: &Model, form: Form) -> String {
             _ => format!("{n} coordinates, fewer than {ROLLED_MIN_DOF}"),
         };
         let hint = if tree && form != Form::Unrolled {
-            " (`--form rolled` for constant tables and `elgen_runtime::tree`)"
+            " (generate with `--form rolled` or `Config::form` for constant tables and `elgen_runtime::tree`)"
         } else {
             ""
         };

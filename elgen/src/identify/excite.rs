@@ -48,6 +48,7 @@
 use crate::derive::base_parameters::{base_parameters, BaseParameters};
 use crate::derive::regressor::{columns, regressor_numeric, Column, RegressorError};
 use crate::model::{JointKind, Model};
+use crate::rng::Rng;
 
 /// Most output samples [`Excitation::to_csv`] writes (one period at the rate).
 pub const MAX_SAMPLES: usize = 10_000_000;
@@ -272,29 +273,6 @@ pub struct Excitation {
     pub restarts: usize,
     /// Base parameters of the regressor.
     pub parameters: usize,
-}
-
-/// splitmix64: uniform and standard normal numbers.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-
-    /// Box–Muller.
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.next().max(1e-300), self.next());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
 }
 
 /// Output samples of one period at `rate`: `t_j = j / rate` for `t_j < 1/f`.
