@@ -402,7 +402,10 @@ fn emitted_barrier_code_parses_and_is_deterministic() {
         .items
         .iter()
         .filter_map(|i| match i {
-            syn::Item::Struct(s) => Some(s.ident.to_string()),
+            // the public types (the private ones are run-time dispatch's kernels)
+            syn::Item::Struct(s) if matches!(s.vis, syn::Visibility::Public(_)) => {
+                Some(s.ident.to_string())
+            }
             _ => None,
         })
         .collect();

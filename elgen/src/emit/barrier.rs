@@ -12,6 +12,7 @@
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
+use super::dispatch::Param;
 use super::function::{lit, FnEmitter, Inputs};
 use super::{render, EmitOptions};
 use crate::barrier::{BarrierRoots, DerivedBarrier, RelativeDegree, SymbolicBarriers};
@@ -111,6 +112,7 @@ fn group(
     let roots: Vec<crate::sym::Id> = sb.barriers.iter().flat_map(|b| b.roots.all()).collect();
     let (body, vals) = FnEmitter::new(&sb.graph, inputs)
         .with_params_base(quote!(self.model))
+        .with_arith(quote!(A))
         .emit(&roots, &["q", "qd"]);
     let mut at = 0;
     let mut writes = Vec::with_capacity(rows);
@@ -132,6 +134,25 @@ fn group(
             BarrierRoots::Velocity { .. } => quote!(#rt::EcbfGains::first_order(#k0)?),
         });
     }
+    let rtp = quote!(#rt);
+    let vec_n = quote!(#rt::Vector<#n_lit>);
+    let terms_into = super::dispatch::method(
+        &rtp,
+        &ty,
+        "terms_into",
+        &[
+            Param::by_ref("q", vec_n.clone()),
+            Param::by_ref("qd", vec_n),
+            Param::by_mut("out", quote!([#rt::BarrierTerms<#n_lit>])),
+        ],
+        &quote!(()),
+        quote!({
+            #body
+            #(#writes)*
+        }),
+        sb.graph.op_count(&roots).total(),
+    );
+    let (call, kernel, with) = (terms_into.call, terms_into.kernel, terms_into.method);
     let doc = format!(
         "The description's barriers ({rows} rows) as one barrier group, rows in the \
          description's order (the single barrier types give the same terms row by row, to \
@@ -165,6 +186,13 @@ fn group(
             }
         }
 
+        #kernel
+
+        #[allow(clippy::all, clippy::pedantic, unused_parens)]
+        impl #ty {
+            #with
+        }
+
         #[allow(clippy::all, clippy::pedantic, unused_parens)]
         impl #rt::BarrierGroup<#n_lit> for #ty {
             fn rows(&self) -> usize {
@@ -181,10 +209,7 @@ fn group(
                 q: &#rt::Vector<#n_lit>,
                 qd: &#rt::Vector<#n_lit>,
                 out: &mut [#rt::BarrierTerms<#n_lit>],
-            ) {
-                #body
-                #(#writes)*
-            }
+            ) #call
         }
     }
 }
@@ -207,6 +232,7 @@ fn one(
     let roots = b.roots.all();
     let (body, vals) = FnEmitter::new(&sb.graph, inputs)
         .with_params_base(quote!(self.model))
+        .with_arith(quote!(A))
         .emit(&roots, &["q", "qd"]);
     let gains = match &b.roots {
         BarrierRoots::Position { .. } => quote!(#rt::EcbfGains::second_order(Self::K0, Self::K1)),
@@ -221,6 +247,22 @@ fn one(
         b.relative_degree == RelativeDegree::Two,
         matches!(b.roots, BarrierRoots::Position { .. })
     );
+    let terms_method = super::dispatch::method(
+        &quote!(#rt),
+        &ty,
+        "terms",
+        &[
+            Param::by_ref("q", vec_n.clone()),
+            Param::by_ref("qd", vec_n.clone()),
+        ],
+        &quote!(#rt::BarrierTerms<#n_lit>),
+        quote!({
+            #body
+            #terms
+        }),
+        sb.graph.op_count(&roots).total(),
+    );
+    let (call, kernel, with) = (terms_method.call, terms_method.kernel, terms_method.method);
     let mut doc = format!(
         "Barrier {}: {}, safe set `h ≥ 0`; relative degree {degree_doc}; \
          gains `K = [{}, {}]`.",
@@ -263,6 +305,13 @@ fn one(
             }
         }
 
+        #kernel
+
+        #[allow(clippy::all, clippy::pedantic, unused_parens)]
+        impl #ty {
+            #with
+        }
+
         #[allow(clippy::all, clippy::pedantic, unused_parens)]
         impl #rt::Barrier<#n_lit> for #ty {
             fn name(&self) -> &str {
@@ -271,10 +320,7 @@ fn one(
             fn relative_degree(&self) -> #rt::RelativeDegree {
                 #degree
             }
-            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::BarrierTerms<#n_lit> {
-                #body
-                #terms
-            }
+            fn terms(&self, q: &#vec_n, qd: &#vec_n) -> #rt::BarrierTerms<#n_lit> #call
         }
     }
 }

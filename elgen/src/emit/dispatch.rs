@@ -1,7 +1,7 @@
-//! The straight-line `Dynamics` methods run through `elgen_runtime::isa::dispatch`: each
-//! body becomes an `#[inline(always)]` inherent method generic over the arithmetic
-//! (`<name>_with::<A: Arith>`), a kernel struct holds its arguments, and the trait method
-//! dispatches the kernel — compiled for AVX2 and FMA where the CPU has both, portable
+//! Straight-line methods (the `Dynamics` methods, the barriers' terms) run through
+//! `elgen_runtime::isa::dispatch`: each body becomes an `#[inline(always)]` inherent
+//! method generic over the arithmetic (`<name>_with::<A: Arith>`), a kernel struct holds
+//! its arguments, and the trait method dispatches the kernel — compiled for AVX2 and FMA where the CPU has both, portable
 //! otherwise (docs/performance.md, "Run-time dispatch").
 
 use proc_macro2::{Ident, Literal, TokenStream};
@@ -9,14 +9,13 @@ use quote::{format_ident, quote};
 
 use super::DynamicsBodies;
 
-/// An argument of a method after `&self`.
-#[derive(Clone, Copy)]
-enum Arg {
-    /// `&Vector<N>`.
-    Vector(&'static str),
-    /// `usize`.
-    Index(&'static str),
-}
+/// Fewest operations for which a method is dispatched; smaller ones call their portable
+/// variant directly. A dispatched call costs a few nanoseconds (an atomic load and a call
+/// that cannot be inlined: the two-link arm's barrier `terms()` 4 → 5 ns, its whole
+/// filtered control step 210 → 220 ns when everything was dispatched), while the fused
+/// code saves about 0.02–0.1 ns per operation (Panda9 `mass_matrix`, 614 operations,
+/// 146 → 120 ns); the break-even is some 50–100 operations.
+pub const DISPATCH_MIN_OPS: usize = 100;
 
 /// `snake_case` → `CamelCase`.
 fn camel(name: &str) -> String {
@@ -30,87 +29,174 @@ fn camel(name: &str) -> String {
         .collect()
 }
 
+/// One dispatched method of `owner`: the body of the method itself (a call of
+/// `isa::dispatch`), the kernel struct with its `Kernel` impl, and the inherent
+/// `#[inline(always)]` method `with::<A>` holding `body`.
+pub(crate) struct Method {
+    /// The method's body: `{ isa::dispatch(Kernel { this: self, … }) }`.
+    pub call: TokenStream,
+    /// The kernel struct and its `Kernel` impl (module-level items).
+    pub kernel: TokenStream,
+    /// `fn with<A: Arith>(&self, …) -> ret body`, for an `impl owner` block.
+    pub method: TokenStream,
+}
+
+/// An argument after `&self`: its name, its type in the method (references with elided
+/// lifetimes) and as a field of the kernel struct (references with `'a`).
+pub(crate) struct Param {
+    pub name: Ident,
+    pub ty: TokenStream,
+    pub field: TokenStream,
+}
+
+impl Param {
+    /// `name: &T` (field `&'a T`).
+    pub fn by_ref(name: &str, ty: TokenStream) -> Self {
+        Param {
+            name: format_ident!("{name}"),
+            ty: quote!(&#ty),
+            field: quote!(&'a #ty),
+        }
+    }
+
+    /// `name: &mut T` (field `&'a mut T`).
+    pub fn by_mut(name: &str, ty: TokenStream) -> Self {
+        Param {
+            name: format_ident!("{name}"),
+            ty: quote!(&mut #ty),
+            field: quote!(&'a mut #ty),
+        }
+    }
+
+    /// `name: T` for a `Copy` type.
+    pub fn by_value(name: &str, ty: TokenStream) -> Self {
+        Param {
+            name: format_ident!("{name}"),
+            ty: ty.clone(),
+            field: ty,
+        }
+    }
+}
+
+/// The method `name` of `owner` with `params`, returning `ret`, computing `body` (which
+/// calls `A::fma`) in about `ops` operations: dispatched ([`Method`]; the kernel struct
+/// is `<owner><Name>Kernel`) from [`DISPATCH_MIN_OPS`] operations, below that a direct
+/// call of the portable variant (no kernel).
+pub(crate) fn method(
+    rt: &TokenStream,
+    owner: &Ident,
+    name: &str,
+    params: &[Param],
+    ret: &TokenStream,
+    body: TokenStream,
+    ops: usize,
+) -> Method {
+    let with = format_ident!("{name}_with");
+    let kernel = format_ident!("{owner}{}Kernel", camel(name));
+    let names: Vec<&Ident> = params.iter().map(|p| &p.name).collect();
+    let fn_args = params.iter().map(|p| {
+        let (x, t) = (&p.name, &p.ty);
+        quote!(#x: #t)
+    });
+    let fields = params.iter().map(|p| {
+        let (x, t) = (&p.name, &p.field);
+        quote!(#x: #t)
+    });
+    let doc = format!("Arguments of a dispatched `{name}` call (`elgen_runtime::isa`).");
+    // `-> ()` spelled out is clippy's `unused_unit`
+    let arrow = if ret.to_string() == "()" {
+        TokenStream::new()
+    } else {
+        quote!(-> #ret)
+    };
+    let method = quote! {
+        #[inline(always)]
+        fn #with<A: #rt::isa::Arith>(&self, #(#fn_args),*) #arrow #body
+    };
+    if ops < DISPATCH_MIN_OPS {
+        return Method {
+            call: quote!({ self.#with::<#rt::isa::Portable>(#(#names),*) }),
+            kernel: TokenStream::new(),
+            method,
+        };
+    }
+    Method {
+        call: quote!({ #rt::isa::dispatch(#kernel { this: self, #(#names),* }) }),
+        kernel: quote! {
+            #[doc = #doc]
+            struct #kernel<'a> {
+                this: &'a #owner,
+                #(#fields,)*
+            }
+            impl #rt::isa::Kernel for #kernel<'_> {
+                type Output = #ret;
+                #[inline(always)]
+                fn run<A: #rt::isa::Arith>(self) #arrow {
+                    self.this.#with::<A>(#(self.#names),*)
+                }
+            }
+        },
+        method,
+    }
+}
+
 /// The dispatched bodies of `b` for the model type `ty` with `n` coordinates, and the
 /// items they need: the kernel structs with their `Kernel` impls, and the inherent
-/// `<name>_with` methods (to be put in an `impl ty` block).
+/// `<name>_with` methods (to be put in an `impl ty` block). `ops` gives each method's
+/// operation count by name ([`method`]).
 pub(crate) fn dispatched(
     rt: &TokenStream,
     ty: &Ident,
     n: &Literal,
     b: DynamicsBodies,
+    ops: &dyn Fn(&str) -> usize,
 ) -> (DynamicsBodies, TokenStream, TokenStream) {
     let na = quote!(#rt::nalgebra);
     let vec_n = quote!(#rt::Vector<#n>);
     let mat_n = quote!(#rt::Matrix<#n>);
     let mut kernels = TokenStream::new();
     let mut methods = TokenStream::new();
-    let mut wrap = |name: &str, args: &[Arg], ret: TokenStream, body: TokenStream| {
-        let with = format_ident!("{name}_with");
-        let kernel = format_ident!("{ty}{}Kernel", camel(name));
-        let ident = |a: &Arg| match *a {
-            Arg::Vector(s) | Arg::Index(s) => format_ident!("{s}"),
-        };
-        let names: Vec<Ident> = args.iter().map(ident).collect();
-        let fn_args = args.iter().map(|a| {
-            let x = ident(a);
-            match a {
-                Arg::Vector(_) => quote!(#x: &#vec_n),
-                Arg::Index(_) => quote!(#x: usize),
-            }
-        });
-        let fields = args.iter().map(|a| {
-            let x = ident(a);
-            match a {
-                Arg::Vector(_) => quote!(#x: &'a #vec_n),
-                Arg::Index(_) => quote!(#x: usize),
-            }
-        });
-        let doc = format!("Arguments of a dispatched `{name}` call (`elgen_runtime::isa`).");
-        kernels.extend(quote! {
-            #[doc = #doc]
-            struct #kernel<'a> {
-                this: &'a #ty,
-                #(#fields,)*
-            }
-            impl #rt::isa::Kernel for #kernel<'_> {
-                type Output = #ret;
-                #[inline(always)]
-                fn run<A: #rt::isa::Arith>(self) -> #ret {
-                    self.this.#with::<A>(#(self.#names),*)
-                }
-            }
-        });
-        methods.extend(quote! {
-            #[inline(always)]
-            fn #with<A: #rt::isa::Arith>(&self, #(#fn_args),*) -> #ret #body
-        });
-        quote!({ #rt::isa::dispatch(#kernel { this: self, #(#names),* }) })
+    let v = |name: &str| Param::by_ref(name, vec_n.clone());
+    let mut wrap = |name: &str, params: &[Param], ret: TokenStream, body: TokenStream| {
+        let m = method(rt, ty, name, params, &ret, body, ops(name));
+        kernels.extend(m.kernel);
+        methods.extend(m.method);
+        m.call
     };
-    let (q, qd, qdd, tau) = (
-        Arg::Vector("q"),
-        Arg::Vector("qd"),
-        Arg::Vector("qdd"),
-        Arg::Vector("tau"),
-    );
     let bodies = DynamicsBodies {
-        m: wrap("mass_matrix", &[q], mat_n.clone(), b.m),
-        c: wrap("coriolis_matrix", &[q, qd], mat_n, b.c),
-        cqd: wrap("coriolis_times_qd", &[q, qd], vec_n.clone(), b.cqd),
-        g: wrap("gravity", &[q], vec_n.clone(), b.g),
-        tau: wrap("inverse_dynamics", &[q, qd, qdd], vec_n.clone(), b.tau),
-        nle: wrap("nonlinear_effects", &[q, qd], vec_n.clone(), b.nle),
-        terms: wrap("terms", &[q, qd], quote!(#rt::Terms<#n>), b.terms),
+        m: wrap("mass_matrix", &[v("q")], mat_n.clone(), b.m),
+        c: wrap("coriolis_matrix", &[v("q"), v("qd")], mat_n, b.c),
+        cqd: wrap(
+            "coriolis_times_qd",
+            &[v("q"), v("qd")],
+            vec_n.clone(),
+            b.cqd,
+        ),
+        g: wrap("gravity", &[v("q")], vec_n.clone(), b.g),
+        tau: wrap(
+            "inverse_dynamics",
+            &[v("q"), v("qd"), v("qdd")],
+            vec_n.clone(),
+            b.tau,
+        ),
+        nle: wrap(
+            "nonlinear_effects",
+            &[v("q"), v("qd")],
+            vec_n.clone(),
+            b.nle,
+        ),
+        terms: wrap("terms", &[v("q"), v("qd")], quote!(#rt::Terms<#n>), b.terms),
         fdyn: wrap(
             "forward_dynamics",
-            &[q, qd, tau],
+            &[v("q"), v("qd"), v("tau")],
             quote!(::core::result::Result<#vec_n, #rt::DynamicsError>),
             b.fdyn,
         ),
-        ke: wrap("kinetic_energy", &[q, qd], quote!(f64), b.ke),
-        pe: wrap("potential_energy", &[q], quote!(f64), b.pe),
+        ke: wrap("kinetic_energy", &[v("q"), v("qd")], quote!(f64), b.ke),
+        pe: wrap("potential_energy", &[v("q")], quote!(f64), b.pe),
         frame_pose: wrap(
             "frame_pose",
-            &[Arg::Index("frame"), q],
+            &[Param::by_value("frame", quote!(usize)), v("q")],
             quote!(::core::option::Option<#na::Isometry3<f64>>),
             b.frame_pose,
         ),

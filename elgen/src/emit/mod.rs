@@ -414,6 +414,30 @@ pub fn dynamics_tokens_with(
         })
         .collect();
 
+    // operations per method, for dispatch::DISPATCH_MIN_OPS
+    let count = |roots: &[crate::sym::Id]| sd.graph.op_count(roots).total();
+    let ops = |name: &str| -> usize {
+        let joined = |parts: &[&[crate::sym::Id]]| count(&parts.concat());
+        match name {
+            "mass_matrix" => count(&sd.mass_matrix),
+            "coriolis_matrix" => count(&sd.coriolis_matrix),
+            "coriolis_times_qd" => count(&sd.coriolis_times_qd),
+            "gravity" => count(&sd.gravity),
+            "inverse_dynamics" => count(&sd.inverse_dynamics),
+            "nonlinear_effects" => count(&sd.nonlinear_effects),
+            "terms" => joined(&[&sd.mass_matrix, &sd.coriolis_times_qd, &sd.gravity]),
+            // and the factorization's n³/6
+            "forward_dynamics" => joined(&[&sd.mass_matrix, &sd.nonlinear_effects]) + n * n * n / 6,
+            "kinetic_energy" => count(&[sd.kinetic_energy]),
+            "potential_energy" => count(&[sd.potential_energy]),
+            _ => sd
+                .frames
+                .iter()
+                .map(|(r, p)| joined(&[&r[..], &p[..]]))
+                .max()
+                .unwrap_or(0),
+        }
+    };
     let (bodies, kernels, methods) = dispatch::dispatched(
         &quote!(#rt),
         &ty,
@@ -439,6 +463,7 @@ pub fn dynamics_tokens_with(
                 }
             }),
         },
+        &ops,
     );
     let allow = quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]);
     let dynamics_impl = dynamics_impl(&quote!(#rt), &ty, &n_lit, allow.clone(), bodies);
