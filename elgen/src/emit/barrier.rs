@@ -150,7 +150,7 @@ fn group(
             #body
             #(#writes)*
         }),
-        sb.graph.op_count(&roots).total(),
+        super::dispatch::cost(&sb.graph.op_count(&roots)),
     );
     let (call, kernel, with) = (terms_into.call, terms_into.kernel, terms_into.method);
     let doc = format!(
@@ -260,7 +260,7 @@ fn one(
             #body
             #terms
         }),
-        sb.graph.op_count(&roots).total(),
+        super::dispatch::cost(&sb.graph.op_count(&roots)),
     );
     let (call, kernel, with) = (terms_method.call, terms_method.kernel, terms_method.method);
     let mut doc = format!(

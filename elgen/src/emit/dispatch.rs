@@ -9,13 +9,24 @@ use quote::{format_ident, quote};
 
 use super::DynamicsBodies;
 
-/// Fewest operations for which a method is dispatched; smaller ones call their portable
+/// Smallest [`cost`] for which a method is dispatched; cheaper ones call their portable
 /// variant directly. A dispatched call costs a few nanoseconds (an atomic load and a call
-/// that cannot be inlined: the two-link arm's barrier `terms()` 4 → 5 ns, its whole
-/// filtered control step 210 → 220 ns when everything was dispatched), while the fused
-/// code saves about 0.02–0.1 ns per operation (Panda9 `mass_matrix`, 614 operations,
-/// 146 → 120 ns); the break-even is some 50–100 operations.
-pub const DISPATCH_MIN_OPS: usize = 100;
+/// that cannot be inlined: the two-link arm's barrier `terms()` 4 → 5 ns and its whole
+/// filtered control step 210 → 220 ns when everything was dispatched; the UR5's `G`, 32
+/// operations and 6 sines and cosines, 23 ns portable against 26 dispatched), while the
+/// AVX2 + FMA code saves about 0.04 ns per operation (Panda9 `mass_matrix`, 614
+/// operations, 146 → 120 ns) and more on the sines and cosines, which it computes four to
+/// a vector register (Panda7 `G`, 90 operations and 12 sines and cosines, 45 → 34 ns).
+pub const DISPATCH_MIN_COST: usize = 100;
+
+/// What a sine or cosine counts for in [`cost`], in operations.
+const TRIG_COST: usize = 10;
+
+/// The cost of a function for the dispatch decision: its operations (`add + mul + div`)
+/// and [`TRIG_COST`] per sine or cosine.
+pub(crate) fn cost(c: &crate::sym::OpCount) -> usize {
+    c.total() + TRIG_COST * c.trig
+}
 
 /// `snake_case` → `CamelCase`.
 fn camel(name: &str) -> String {
@@ -79,9 +90,9 @@ impl Param {
 }
 
 /// The method `name` of `owner` with `params`, returning `ret`, computing `body` (which
-/// calls `A::fma`) in about `ops` operations: dispatched ([`Method`]; the kernel struct
-/// is `<owner><Name>Kernel`) from [`DISPATCH_MIN_OPS`] operations, below that a direct
-/// call of the portable variant (no kernel).
+/// calls `A::fma`) at [`cost`] `ops`: dispatched ([`Method`]; the kernel struct is
+/// `<owner><Name>Kernel`) from [`DISPATCH_MIN_COST`], below it a direct call of the
+/// portable variant (no kernel).
 pub(crate) fn method(
     rt: &TokenStream,
     owner: &Ident,
@@ -113,7 +124,7 @@ pub(crate) fn method(
         #[inline(always)]
         fn #with<A: #rt::isa::Arith>(&self, #(#fn_args),*) #arrow #body
     };
-    if ops < DISPATCH_MIN_OPS {
+    if ops < DISPATCH_MIN_COST {
         return Method {
             call: quote!({ self.#with::<#rt::isa::Portable>(#(#names),*) }),
             kernel: TokenStream::new(),
@@ -143,7 +154,7 @@ pub(crate) fn method(
 /// The dispatched bodies of `b` for the model type `ty` with `n` coordinates, and the
 /// items they need: the kernel structs with their `Kernel` impls, and the inherent
 /// `<name>_with` methods (to be put in an `impl ty` block). `ops` gives each method's
-/// operation count by name ([`method`]).
+/// [`cost`] by name ([`method`]).
 pub(crate) fn dispatched(
     rt: &TokenStream,
     ty: &Ident,

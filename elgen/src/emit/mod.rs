@@ -414,8 +414,8 @@ pub fn dynamics_tokens_with(
         })
         .collect();
 
-    // operations per method, for dispatch::DISPATCH_MIN_OPS
-    let count = |roots: &[crate::sym::Id]| sd.graph.op_count(roots).total();
+    // the cost of each method, for dispatch::DISPATCH_MIN_COST
+    let count = |roots: &[crate::sym::Id]| dispatch::cost(&sd.graph.op_count(roots));
     let ops = |name: &str| -> usize {
         let joined = |parts: &[&[crate::sym::Id]]| count(&parts.concat());
         match name {
