@@ -237,8 +237,10 @@ macro_rules! tell {
     };
 }
 
+mod eval;
 mod excite;
 mod identify;
+mod info;
 
 /// A CLI error: a message with its context, printed as `elgen: …`.
 struct Failure(String);
@@ -323,7 +325,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse_from(join_gravity(std::env::args_os()));
     let result = match cli.command {
         Some(Command::Generate(args)) => generate(&args),
-        Some(Command::Info { model, regressor }) => info(&model, regressor),
+        Some(Command::Info { model, regressor }) => info::run(&model, regressor),
         Some(Command::Identify {
             model,
             log,
@@ -365,7 +367,7 @@ fn main() -> ExitCode {
             qdd,
             params,
             json,
-        }) => eval(
+        }) => eval::run(
             &model,
             q.map(|n| n.0),
             qd.map(|n| n.0),
@@ -617,152 +619,6 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn info(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Failure> {
-    let (model, info, warnings) = args.load()?;
-    let sd = with_progress("deriving the dynamics", |stage| {
-        elgen::derive::derive_all_with(&model, stage)
-    })?;
-    say!(
-        "model {}: {} coordinates, {} bodies, {} frames",
-        one_line(&model.name),
-        model.dof(),
-        model.bodies().len(),
-        model.frames.len()
-    );
-    match &info.urdf {
-        Some(u) => say!("  urdf: {}", u.display()),
-        None => say!("  defined by its Lagrangian (no URDF)"),
-    }
-    if let Some(d) = &info.description {
-        say!(
-            "  description: {}{}",
-            d.display(),
-            if info.sidecar { " (sidecar)" } else { "" }
-        );
-    }
-    say!("  gravity: {:?}", model.gravity);
-    say!("coordinates:");
-    for (i, c) in model.coordinates.iter().enumerate() {
-        let lim = match (c.limits.lower, c.limits.upper) {
-            (Some(a), Some(u)) => format!(" [{a}, {u}]"),
-            _ => String::new(),
-        };
-        match c.body.map(|b| &model.bodies()[b]) {
-            Some(b) => say!(
-                "  {i}: {} ({:?}, axis {:?}){lim}",
-                one_line(&c.name),
-                b.kind,
-                b.axis
-            ),
-            None => say!("  {i}: {}{lim}", one_line(&c.name)),
-        }
-    }
-    let followers: Vec<String> = model
-        .bodies()
-        .iter()
-        .filter_map(|b| match b.drive {
-            elgen::model::Drive::Mimic {
-                coordinate,
-                multiplier,
-                offset,
-            } => Some(format!(
-                "  {} = {multiplier}·{} + {offset}",
-                b.joint, model.coordinates[coordinate].name
-            )),
-            elgen::model::Drive::Locked(v) => Some(format!("  {} locked at {v}", b.joint)),
-            elgen::model::Drive::Coordinate(_) => None,
-        })
-        .collect();
-    if !followers.is_empty() {
-        say!("mimic and locked joints:");
-        for f in followers {
-            say!("{f}");
-        }
-    }
-    say!(
-        "frames: {}",
-        model
-            .frames
-            .iter()
-            .map(|f| one_line(&f.name))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    if model.parameters.is_empty() {
-        say!("parameters: none (all inertial values folded to constants)");
-    } else {
-        say!("parameters:");
-        for p in &model.parameters {
-            say!("  {} = {} ({})", p.name, p.default, one_line(&p.doc));
-        }
-    }
-    if !warnings.is_empty() {
-        say!("warnings:");
-        for w in &warnings {
-            say!("  {w}");
-        }
-    }
-    say!(
-        "form: {}",
-        elgen::emit::tree::form_note(&model, elgen::emit::tree::Form::Auto)
-    );
-    if elgen::emit::tree::Form::Auto.rolled_for(&model) {
-        say!("forward dynamics: M and C q̇ + G by the runtime, then its Cholesky solve");
-    } else {
-        say!(
-            "forward dynamics: {}",
-            elgen::emit::forward_dynamics_form(model.dof())
-        );
-    }
-    if !model.notes.is_empty() {
-        say!("notes:");
-        for n in &model.notes {
-            say!("  {}", one_line(n));
-        }
-    }
-    say!("operation counts (add+sub, mul, div, trig, sqrt, other, neg; total = add+mul+div):");
-    for o in elgen::derive::symbolic::Output::ALL {
-        let c = sd.op_count(o);
-        say!("  {:<6} total {:>6}   {c}", o.short_name(), c.total());
-    }
-    if regressor.regressor || regressor.friction {
-        let sr = with_progress("deriving the regressor", |_| {
-            elgen::derive::regressor::derive_regressor(&model, regressor.friction)
-        })?;
-        let (c, cb) = (sr.op_count(), sr.base_op_count());
-        let bp = &sr.base;
-        say!(
-            "regressor: {} × {} ({} bodies × 10{}), total {:>6}   {c}",
-            sr.dof,
-            sr.width(),
-            model.bodies().len(),
-            match sr.width() - 10 * model.bodies().len() {
-                0 => String::new(),
-                extra => format!(" + {extra} armature/friction"),
-            },
-            c.total()
-        );
-        say!(
-            "base parameters: {} of {} (regressor_base: total {}   {cb}); {} columns without \
-             effect; numerical rank from {} random states ({} rows), residuals: dependent \
-             ≤ {:.1e}, independent ≥ {:.1e} (tolerance {:.0e})",
-            bp.len(),
-            sr.width(),
-            cb.total(),
-            bp.zero.len(),
-            bp.samples.0,
-            bp.samples.1,
-            bp.gap.0,
-            bp.gap.1,
-            elgen::derive::base_parameters::RANK_TOL
-        );
-        for (i, e) in bp.expressions(&sr.columns).iter().enumerate() {
-            say!("  β{i} = {}", one_line(e));
-        }
-    }
-    Ok(())
-}
-
 /// A name or doc from the input on one line (line breaks would let it pose as another
 /// line of output, e.g. a fake `elgen: error`).
 fn one_line(s: &str) -> String {
@@ -777,185 +633,4 @@ fn coordinate_names(model: &Model) -> String {
         .map(|c| one_line(&c.name))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// An error naming the first non-finite entry of each output, at the state given.
-fn check_finite(outputs: &[(&str, &[f64])], q: &[f64], qd: &[f64]) -> Result<(), Failure> {
-    for (name, values) in outputs {
-        if let Some((i, x)) = values.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(Failure(format!(
-                "{name}[{i}] = {x} at q = {q:?}, q̇ = {qd:?}: an expression of the model is not \
-                 finite there (a division by zero, a logarithm or square root out of its \
-                 domain, or an overflow; check the parameters and the state)"
-            )));
-        }
-    }
-    Ok(())
-}
-
-fn eval(
-    args: &ModelArgs,
-    q: Option<Vec<f64>>,
-    qd: Option<Vec<f64>>,
-    qdd: Option<Vec<f64>>,
-    params: &[String],
-    json: bool,
-) -> Result<(), Failure> {
-    let (model, _, warnings) = args.load()?;
-    let n = model.dof();
-    if n == 0 {
-        return Err(Failure(format!(
-            "{}: {NO_COORDINATES}: there is nothing to evaluate",
-            args.path()?.display()
-        )));
-    }
-    let Some(q) = q else {
-        return Err(Failure(format!(
-            "--q: required: the model has {n} coordinates ({})",
-            coordinate_names(&model)
-        )));
-    };
-    let check = |name: &str, v: &[f64]| -> Result<(), Failure> {
-        if v.len() != n {
-            return Err(Failure(format!(
-                "--{name}: {} values given, the model has {n} coordinates ({})",
-                v.len(),
-                coordinate_names(&model)
-            )));
-        }
-        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-            return Err(Failure(format!("--{name}: {x} is not finite")));
-        }
-        Ok(())
-    };
-    check("q", &q)?;
-    let qd = qd.unwrap_or_else(|| vec![0.0; n]);
-    check("qd", &qd)?;
-    if let Some(a) = &qdd {
-        check("qdd", a)?;
-    }
-    let mut values = model.default_parameters();
-    let mut given = std::collections::BTreeSet::new();
-    for p in params {
-        let (name, v) = key_value(p, "--param")?;
-        if !given.insert(name.clone()) {
-            return Err(Failure(format!("--param {name}: given twice")));
-        }
-        let i = model
-            .parameters
-            .iter()
-            .position(|x| x.name == name)
-            .ok_or_else(|| {
-                let known: Vec<&str> = model.parameters.iter().map(|x| x.name.as_str()).collect();
-                Failure(format!(
-                    "--param: no parameter `{name}` (the model has: {})",
-                    if known.is_empty() {
-                        "none".to_string()
-                    } else {
-                        known.join(", ")
-                    }
-                ))
-            })?;
-        let is_mass = model.bodies().iter().any(|b| {
-            b.inertials
-                .iter()
-                .any(|inr| inr.mass == elgen::model::Value::Param(i))
-        });
-        if is_mass && v < 0.0 {
-            return Err(Failure(format!(
-                "--param {name}={v}: a mass must be >= 0 (the mass matrix would not be \
-                 positive definite)"
-            )));
-        }
-        values[i] = v;
-    }
-    let mut warnings = warnings;
-    for (c, &x) in model.coordinates.iter().zip(&q) {
-        let (lo, up) = (c.limits.lower, c.limits.upper);
-        if lo.is_some_and(|lo| x < lo) || up.is_some_and(|up| x > up) {
-            let show = |v: Option<f64>, inf: &str| v.map_or(inf.to_string(), |v| format!("{v}"));
-            warnings.push(format!(
-                "--q: {} = {x} is outside its limits [{}, {}]",
-                c.name,
-                show(lo, "-inf"),
-                show(up, "inf")
-            ));
-        }
-    }
-    // URDF models: the numeric recursive algorithms (no derivation needed); systems
-    // given by their Lagrangian: the derived expression graph, evaluated.
-    let (m, c, cqd, g, tau) = if let elgen::model::System::Tree(_) = model.system {
-        let num = Numeric::with_parameters(&model, values);
-        let flat = |mat: &elgen::derive::Mat<f64>| mat.entries().to_vec();
-        (
-            flat(&num.mass_matrix(&q)),
-            flat(&num.coriolis_matrix(&q, &qd)),
-            num.coriolis_times_qd(&q, &qd),
-            num.gravity(&q),
-            qdd.as_ref().map(|a| num.inverse_dynamics(&q, &qd, a)),
-        )
-    } else {
-        let sd = elgen::derive::derive_all(&model)?;
-        let zero = vec![0.0; n];
-        let env = elgen::sym::Env::new(&q, &qd, qdd.as_deref().unwrap_or(&zero), &values);
-        let ev = |roots: &[elgen::sym::Id]| sd.graph.eval(roots, &env);
-        (
-            ev(&sd.mass_matrix),
-            ev(&sd.coriolis_matrix),
-            ev(&sd.coriolis_times_qd),
-            ev(&sd.gravity),
-            qdd.as_ref().map(|_| ev(&sd.inverse_dynamics)),
-        )
-    };
-    let mut outputs: Vec<(&str, &[f64])> = vec![("M", &m), ("C", &c), ("C q̇", &cqd), ("G", &g)];
-    if let Some(t) = &tau {
-        outputs.push(("τ", t));
-    }
-    check_finite(&outputs, &q, &qd)?;
-    if elgen::derive::numeric::first_failing_pivot(&m, n, 1e-12).is_some() {
-        warnings.push(format!(
-            "M is not positive definite at q = {q:?} (check the parameters: masses and \
-             inertias must describe physical bodies); forward dynamics fails there"
-        ));
-    }
-    let rows = |flat: &[f64]| -> Vec<Vec<f64>> { flat.chunks(n).map(|r| r.to_vec()).collect() };
-    if json {
-        let mut obj = serde_json::json!({
-            "joints": model.coordinates.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
-            "M": rows(&m),
-            "C": rows(&c),
-            "Cqd": cqd,
-            "G": g,
-        });
-        if let Some(t) = tau {
-            obj["tau"] = serde_json::json!(t);
-        }
-        obj["warnings"] = serde_json::json!(warnings);
-        say!("{}", serde_json::to_string_pretty(&obj)?);
-    } else {
-        for w in &warnings {
-            tell!("elgen: warning: {w}");
-        }
-        let show = |name: &str, r: &[Vec<f64>]| {
-            say!("{name} =");
-            for row in r {
-                say!(
-                    "  [{}]",
-                    row.iter()
-                        .map(|x| format!("{x:>14.8e}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-            }
-        };
-        say!("joints: {}", coordinate_names(&model));
-        show("M", &rows(&m));
-        show("C", &rows(&c));
-        show("C q̇", &[cqd]);
-        show("G", &[g]);
-        if let Some(t) = tau {
-            show("τ", &[t]);
-        }
-    }
-    Ok(())
 }
