@@ -6,17 +6,8 @@
 use elgen_robots::{Panda, Panda7, Panda9, TwoLink, Ur5};
 use elgen_runtime::{Dynamics, Regressor, Vector};
 
-/// A small deterministic generator (splitmix64).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        lo + (hi - lo) * (((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+mod common;
+use common::Rng;
 
 /// Rounding of two sums of the same products in different orders, relative to the
 /// terms' size (see elgen/tests/regressor.rs); the base parameters' coefficients are

@@ -7,22 +7,10 @@
 
 use elgen_robots::rolled::{Panda7Rolled, PandaRolled, TwoLinkRolled, Ur5Rolled};
 use elgen_robots::{Panda, Panda7, TwoLink, Ur5};
-use elgen_runtime::{Dynamics, Vector};
+use elgen_runtime::Dynamics;
 
-/// A small deterministic generator (splitmix64).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        lo + (hi - lo) * (((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn vector<const N: usize>(&mut self, r: f64) -> Vector<N> {
-        Vector::<N>::from_fn(|_, _| self.uniform(-r, r))
-    }
-}
+mod common;
+use common::Rng;
 
 const TOL: f64 = 1e-10;
 
