@@ -2,6 +2,7 @@
 //! `info`, `eval --json`, and its errors.
 
 mod common;
+use common::Succeeds;
 use common::{elgen, robots, scratch};
 
 use std::path::Path;
@@ -15,13 +16,7 @@ fn generates_a_controller_crate_that_builds_and_runs() {
         .arg(robots().join("two_link.urdf"))
         .arg("--out")
         .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "elgen failed: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
         stderr.contains("sidecar"),

@@ -13,6 +13,7 @@
 //! - a generated controller crate with geometric barriers builds without warnings.
 
 mod common;
+use common::Succeeds;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -1078,19 +1079,13 @@ fn generated_controller_with_geometric_barriers_builds_without_warnings() {
     std::fs::copy(data().join("chain.urdf"), dir.join("chain.urdf")).unwrap();
     std::fs::write(dir.join("chain.elgen.toml"), chain_scene().toml()).unwrap();
     let out = dir.join("chain_controller");
-    let run = common::elgen()
+    common::elgen()
         .arg(dir.join("chain.urdf"))
         .arg("--out")
         .arg(&out)
         .arg("--runtime")
         .arg(common::runtime())
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
     let dynamics = std::fs::read_to_string(out.join("src/dynamics.rs")).unwrap();
     assert!(dynamics.contains("pub struct AvoidForeCrate5Barrier"));
     assert!(dynamics.contains("pub struct SelfUpperFore6x5Barrier"));

@@ -8,6 +8,7 @@
 //! create a marker file, never runs, and that rustdoc finds no test at all.
 
 mod common;
+use common::Succeeds;
 use common::{elgen, scratch};
 
 use std::path::{Path, PathBuf};
@@ -227,20 +228,13 @@ fn assert_cargo_toml_keys(file: &Path) {
 }
 
 fn generate_crate(model: &Path, out: &Path) {
-    let run = elgen()
+    elgen()
         .arg(model)
         .arg("--out")
         .arg(out)
         .arg("--runtime")
         .arg(runtime_dir())
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "elgen failed on {}: {}",
-        model.display(),
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
     let checked: usize = [
         "src/lib.rs",
         "src/dynamics.rs",

@@ -3,6 +3,7 @@
 //! refused with the file, the line and what is wrong.
 
 mod common;
+use common::Succeeds;
 
 use std::path::Path;
 
@@ -179,13 +180,7 @@ fn cli_identifies_and_never_overwrites_an_input() {
         .arg(&csv)
         .arg("--out")
         .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(stderr.contains("columns not used: t"), "{stderr}");
     let toml: toml::Table = std::fs::read_to_string(&out).unwrap().parse().unwrap();
@@ -204,10 +199,8 @@ fn cli_identifies_and_never_overwrites_an_input() {
         .arg("--consistent")
         .arg("--out")
         .arg(&consistent)
-        .output()
-        .unwrap();
+        .succeeds();
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "{stderr}");
     assert!(
         stderr.contains("physically consistent fit: weighted RSS"),
         "{stderr}"
@@ -225,19 +218,13 @@ fn cli_identifies_and_never_overwrites_an_input() {
     for b in toml["base_parameter"].as_array().unwrap() {
         assert!(b["consistent_value"].as_float().unwrap().is_finite());
     }
-    let run = common::elgen()
+    common::elgen()
         .arg("info")
         .arg(&urdf)
         .arg("--params")
         .arg(&consistent)
         .arg("--strict")
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
 
     let before = std::fs::read_to_string(&csv).unwrap();
     let run = common::elgen()

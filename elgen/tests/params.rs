@@ -5,6 +5,7 @@
 //! with file, line, column and reason.
 
 mod common;
+use common::Succeeds;
 
 use std::path::{Path, PathBuf};
 
@@ -391,19 +392,13 @@ fn generated_code_names_its_parameter_file_and_reruns_on_it() {
     );
     // the same through the command line
     let out = dir.join("crate");
-    let run = common::elgen()
+    common::elgen()
         .arg(&two)
         .arg("--params")
         .arg(&file)
         .arg("--out")
         .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+        .succeeds();
     let dynamics = std::fs::read_to_string(out.join("src/dynamics.rs")).unwrap();
     assert!(dynamics
         .lines()
