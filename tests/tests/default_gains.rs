@@ -18,6 +18,9 @@ use elgen_runtime::{
     SimConfig, Vector,
 };
 
+#[path = "../../robots/examples/common/motion.rs"]
+mod motion;
+
 /// A model evaluated by the numeric reference, as a runtime [`Dynamics`].
 struct Plant<'a, const N: usize> {
     num: Numeric<'a>,
@@ -57,17 +60,7 @@ fn corpus() -> PathBuf {
 /// gains.
 fn final_error<const N: usize>(model: &Model) -> Vec<f64> {
     let settings = elgen::gains::nftsm_settings(model, None).expect("default gains");
-    let v = |x: &[f64]| Vector::<N>::from_column_slice(x);
-    let gains = NftsmGains {
-        lambda1: v(&settings.lambda1),
-        lambda2: v(&settings.lambda2),
-        gamma1: v(&settings.gamma1),
-        gamma2: v(&settings.gamma2),
-        m1: v(&settings.m1),
-        m2: v(&settings.m2),
-        delta: settings.delta,
-        b: settings.b,
-    };
+    let gains: NftsmGains<N> = motion::nftsm_gains(&settings);
     let names: Vec<&'static str> = model
         .coordinates
         .iter()

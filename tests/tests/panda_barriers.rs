@@ -30,6 +30,9 @@ use elgen::model::options::ModelOptions;
 use elgen_robots::panda7::{Panda7, ReachBarrier, TableBarrier};
 use elgen_runtime::{metrics::*, *};
 
+#[path = "../../robots/examples/common/motion.rs"]
+mod motion;
+
 /// The Panda's "ready" pose: hand 0.59 m above the base, pointing down.
 const Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 /// The reference's end pose: hand pointing down, 8.6 cm below the table plane.
@@ -51,26 +54,9 @@ fn disturbance(t: f64, _q: &Vector<7>, _qd: &Vector<7>) -> Vector<7> {
     Vector::<7>::from_fn(|i, _| 0.03 * (2.0 * t + i as f64).sin())
 }
 
-/// Quintic (minimum-jerk) blend from 0 to 1 over `[0, t1]`: value, rate, acceleration.
-fn blend(t: f64, t1: f64) -> (f64, f64, f64) {
-    if t >= t1 {
-        return (1.0, 0.0, 0.0);
-    }
-    let s = (t / t1).max(0.0);
-    let p = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-    let v = 30.0 * s * s * (1.0 - s) * (1.0 - s) / t1;
-    let a = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (t1 * t1);
-    (p, v, a)
-}
-
+/// The minimum-jerk move from `Q0` to `Q_TARGET` in `MOVE` s, then the target held.
 fn reference(t: f64) -> ReferenceSample<7> {
-    let (q0, q1) = (Vector::<7>::from(Q0), Vector::<7>::from(Q_TARGET));
-    let (p, v, a) = blend(t, MOVE);
-    ReferenceSample {
-        q: q0 + (q1 - q0) * p,
-        qd: (q1 - q0) * v,
-        qdd: (q1 - q0) * a,
-    }
+    motion::reaches(Q0, &[(Q_TARGET, MOVE, f64::INFINITY)], t)
 }
 
 /// The URDF's `<limit effort>` of the Panda7's coordinates, read from the model elgen

@@ -1,4 +1,5 @@
-//! Pieces the closed-loop set-ups share (`panda_scenario.rs`, `identification.rs`): the
+//! Pieces the closed-loop set-ups share (`panda_scenario.rs`, `identification.rs`, and the
+//! workspace tests `default_gains.rs` and `panda_barriers.rs`, by `#[path]`): the
 //! minimum-jerk reaches of their references and NFTSM gains from elgen's settings.
 
 #![allow(dead_code)]
