@@ -5,12 +5,14 @@ use elgen::Config;
 
 fn main() -> Result<(), elgen::Error> {
     // the URDFs, with their sidecars where present (two_link: armature, symbolic masses),
-    // each with its joint-torque regressor and base parameters
+    // each with its joint-torque regressor and base parameters and the SIMD batched
+    // functions (tests/batch.rs)
     Config::new()
         .model_as("two_link.urdf", "TwoLink")
         .model_as("ur5_robot.urdf", "Ur5")
         .model_as("panda.urdf", "Panda")
         .regressor(true)
+        .batch(true)
         .generate()?;
     // the Panda as Pinocchio sees it: the finger mimic as an independent joint
     Config::new()
@@ -19,11 +21,12 @@ fn main() -> Result<(), elgen::Error> {
         .regressor(true)
         .generate()?;
     // the 7-joint arm: fingers locked half open (the second follows the first); its
-    // regressor with armature and friction columns
+    // regressor with armature and friction columns; batched
     Config::new()
         .model_as("panda.urdf", "Panda7")
         .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
         .friction(true)
+        .batch(true)
         .generate()?;
     // the identification example (docs/identification.md): the simulated robot, on its
     // secret parameters, and the model identified from its log by `elgen identify`
@@ -42,12 +45,13 @@ fn main() -> Result<(), elgen::Error> {
     Config::new()
         .model_as("panda_scenario.elgen.toml", "PandaScenario")
         .generate()?;
-    // systems defined by their Lagrangian (descriptions without a URDF)
+    // systems defined by their Lagrangian (descriptions without a URDF), batched
     Config::new()
         .model_as("pendulum.elgen.toml", "Pendulum")
         .model_as("cart_pole.elgen.toml", "CartPole")
         .model_as("two_link_lagrangian.elgen.toml", "TwoLinkLagrangian")
         .model_as("two_link_explicit.elgen.toml", "TwoLinkExplicit")
+        .batch(true)
         .generate()?;
     // the same trees in the rolled form (constant tables and elgen_runtime::tree), compared
     // with the straight-line code in tests/rolled_form.rs: symbolic masses and armature

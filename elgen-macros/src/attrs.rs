@@ -26,7 +26,7 @@ use crate::Spans;
 
 /// The keys of the struct attribute, for the unknown-key message.
 const KEYS: &str = "urdf, coordinates, coordinate(…), T, V, M, G, body(…), frame(…), \
-                    barrier(…), gravity, samples, name, lock(…), mimic, no_default, strict, runtime";
+                    barrier(…), gravity, samples, name, lock(…), mimic, no_default, strict, batch, runtime";
 /// Keys that define a system by its Lagrangian: a URDF model takes none of them.
 const LAGRANGIAN_ONLY: [&str; 10] = [
     "coordinates",
@@ -65,6 +65,7 @@ struct Reader {
     options: ModelOptions,
     define_default: bool,
     strict: bool,
+    batch: bool,
     runtime: String,
     /// The first span of each key that belongs to one kind of system only.
     kind_keys: Vec<(&'static str, Span)>,
@@ -83,6 +84,7 @@ pub(crate) fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
         options: ModelOptions::new(),
         define_default: true,
         strict: false,
+        batch: false,
         runtime: String::from("::elgen_runtime"),
         kind_keys: Vec::new(),
     };
@@ -138,6 +140,7 @@ pub(crate) fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
             define_default: r.define_default,
             runtime_path: r.runtime,
             strict: r.strict,
+            batch: r.batch,
         },
         spans: r.spans,
         fallback,
@@ -231,7 +234,7 @@ impl Reader {
         match key.as_str() {
             "body" | "frame" | "barrier" | "coordinate" => return self.entry(&key, kspan, m),
             "lock" => return self.lock(kspan, m),
-            "no_default" | "strict" => {
+            "no_default" | "strict" | "batch" => {
                 if !m.input.is_empty() && !m.input.peek(Token![,]) {
                     self.errors
                         .push(err(kspan, format!("`{key}` takes no value")));
@@ -240,6 +243,8 @@ impl Reader {
                 if self.seen.once(&key, kspan, &mut self.errors) {
                     if key == "strict" {
                         self.strict = true;
+                    } else if key == "batch" {
+                        self.batch = true;
                     } else {
                         self.define_default = false;
                     }

@@ -52,7 +52,8 @@
 //! `samples = [[…], …]`; for a URDF `lock(joint_name = 0.02)` and
 //! `mimic = "independent"` (default `"coupled"`); `no_default` (do not implement `Default`); `runtime = "path"`
 //! (where `elgen_runtime` is, default `::elgen_runtime`); `strict` (every warning is an
-//! error). Field attribute:
+//! error); `batch` (SIMD batched dynamics, `elgen_runtime::DynamicsBatch` over four
+//! states per call). Field attribute:
 //! `#[elgen(default = 1.0)]` (required for a Lagrangian system; a URDF gives the values).
 //!
 //! Warnings of the generator (an invalid inertia, a singular mass matrix, a barrier that
@@ -238,7 +239,7 @@ mod tests {
                 "expected an expression as a string (\"l*sin(theta)\") or a number",
                 "unknown key `wibble`; expected urdf, coordinates, coordinate(…), T, V, M, G, \
                  body(…), frame(…), barrier(…), gravity, samples, name, lock(…), mimic, \
-                 no_default, strict, runtime",
+                 no_default, strict, batch, runtime",
                 "duplicate `mass` in `body(…)`: each key is given once",
                 "`mass` in `body(…)` first given here",
                 "unknown key `colour` in `body(…)`; expected name, mass, position, rotation, inertia",

@@ -62,6 +62,7 @@ pub struct Config {
     friction: bool,
     params: Option<PathBuf>,
     form: crate::emit::tree::Form,
+    batch: bool,
 }
 
 impl Default for Config {
@@ -85,6 +86,7 @@ impl Config {
             friction: false,
             params: None,
             form: crate::emit::tree::Form::Auto,
+            batch: false,
         }
     }
 
@@ -177,6 +179,16 @@ impl Config {
         self
     }
 
+    /// Also generate SIMD batched dynamics (default false): `M`, `τ`, `C q̇ + G` and
+    /// forward dynamics at four states per call in AVX2 lanes
+    /// (`elgen_runtime::DynamicsBatch`, docs/performance.md). Every model implements the
+    /// trait; without this option (and in the rolled form) it evaluates the states in turn.
+    /// The batched functions roughly double the generated code and its compile time.
+    pub fn batch(&mut self, on: bool) -> &mut Self {
+        self.batch = on;
+        self
+    }
+
     /// Largest input file read, in bytes (default
     /// [`DEFAULT_MAX_INPUT_BYTES`](crate::input::DEFAULT_MAX_INPUT_BYTES), 64 MiB).
     pub fn max_input_bytes(&mut self, bytes: u64) -> &mut Self {
@@ -204,6 +216,7 @@ impl Config {
                     regressor: self.regressor,
                     friction: self.friction,
                     form: self.form,
+                    batch: self.batch,
                     ..Request::file(path)
                 })?)
             })

@@ -24,6 +24,7 @@
 //!     define_default: true,
 //!     runtime_path: "::elgen_runtime".into(),
 //!     strict: false,
+//!     batch: false,
 //! };
 //! let out = expand(&spec).unwrap();
 //! assert!(out.tokens.to_string().contains("Dynamics < 1 > for Pendulum"));
@@ -101,6 +102,8 @@ pub struct StructSpec {
     pub runtime_path: String,
     /// Every warning is an error (`#[elgen(strict)]`).
     pub strict: bool,
+    /// SIMD batched dynamics (`#[elgen(batch)]`, [`crate::Config::batch`]).
+    pub batch: bool,
 }
 
 /// The expansion.
@@ -347,6 +350,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
         regressor: false,
         friction: false,
         form: crate::emit::tree::Form::Auto,
+        batch: spec.batch,
     })?;
     Ok(Expansion {
         tokens: g.tokens,

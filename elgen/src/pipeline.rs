@@ -106,6 +106,8 @@ pub struct Request {
     /// Straight-line or table-driven dynamics for a kinematic tree
     /// ([`crate::emit::tree::Form`]; default: by size).
     pub form: Form,
+    /// SIMD batched dynamics (`elgen_runtime::DynamicsBatch`, [`EmitOptions::batch`]).
+    pub batch: bool,
 }
 
 impl Request {
@@ -123,6 +125,7 @@ impl Request {
             regressor: false,
             friction: false,
             form: Form::Auto,
+            batch: false,
         }
     }
 }
@@ -404,6 +407,7 @@ pub fn run_with_progress(
         runtime_path: request.runtime_path.clone(),
         define_struct: request.define_struct,
         define_default: request.define_default,
+        batch: request.batch,
     };
     let mut tokens = match &sd {
         Some(sd) => {

@@ -67,6 +67,18 @@ fn two_link_with_barriers() {
     check("two_link.rs.golden", &g.code());
 }
 
+/// The SIMD batched functions (`Config::batch`) of the same arm.
+#[test]
+fn two_link_batched() {
+    let g = elgen::Config::new()
+        .model_as(robots().join("two_link.urdf"), "TwoLink")
+        .batch(true)
+        .generate_sources()
+        .unwrap()
+        .remove(0);
+    check("two_link_batch.rs.golden", &g.code());
+}
+
 #[test]
 fn ur5() {
     let g = config_code("ur5_robot.urdf", "Ur5", ModelOptions::new());
@@ -143,6 +155,7 @@ fn derive_macro_on_a_lagrangian_struct() {
         define_default: true,
         runtime_path: "::elgen_runtime".into(),
         strict: false,
+        batch: true,
     };
     check(
         "macro_pendulum.rs.golden",
@@ -167,6 +180,7 @@ fn derive_macro_on_a_urdf_struct() {
         define_default: true,
         runtime_path: "::elgen_runtime".into(),
         strict: false,
+        batch: false,
     };
     check(
         "macro_two_link.rs.golden",

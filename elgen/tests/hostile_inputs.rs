@@ -457,6 +457,7 @@ fn the_derive_macro_path_escapes_the_same_inputs() {
         define_default: true,
         runtime_path: "::elgen_runtime".into(),
         strict: false,
+        batch: false,
     };
     let tokens = expand(&spec).unwrap().tokens;
     let file = dir.join("expansion.rs");

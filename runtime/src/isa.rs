@@ -33,6 +33,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 
 /// The arithmetic a kernel is instantiated with.
 pub trait Arith {
+    /// Whether [`Arith::fma`] rounds once (a fused multiply-add) whatever the build's
+    /// target features.
+    const FUSED: bool;
     /// `a·b + c` as the generator emits it for a product used once by a sum.
     fn fma(a: f64, b: f64, c: f64) -> f64;
 }
@@ -43,6 +46,7 @@ pub trait Arith {
 pub struct Portable;
 
 impl Arith for Portable {
+    const FUSED: bool = false;
     #[inline(always)]
     fn fma(a: f64, b: f64, c: f64) -> f64 {
         crate::math::fma(a, b, c)
@@ -54,6 +58,7 @@ impl Arith for Portable {
 pub struct Fused;
 
 impl Arith for Fused {
+    const FUSED: bool = true;
     #[inline(always)]
     fn fma(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)

@@ -12,6 +12,8 @@
 //! - [`mod@reference`] (feature `reference-models`): the hand-written two-link arm and its
 //!   barriers, the test oracle of the runtime's own tests (the model generated from
 //!   `robots/two_link.urdf` runs the same scenarios in `elgen-tests`).
+//! - [`DynamicsBatch`]: `M`, `τ`, `C q̇ + G` and forward dynamics at four states per call
+//!   ([`batch`]; SIMD lanes in generated code).
 //! - [`isa`]: generated functions run compiled for AVX2 and FMA where the CPU has them.
 //!
 //! No `unsafe` outside [`isa`] (`deny(unsafe_code)`; [`isa`] holds the one block, the call
@@ -22,6 +24,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod barrier;
+pub mod batch;
 pub mod control;
 pub mod dynamics;
 pub mod filter;
@@ -41,6 +44,7 @@ pub mod sliding_mode;
 pub mod tree;
 
 pub use barrier::{Barrier, BarrierGroup, BarrierTerms, JointBox, RelativeDegree};
+pub use batch::DynamicsBatch;
 pub use control::{
     ControlError, ControlOutput, GainError, NominalState, ReferenceSample, TrackingController,
 };

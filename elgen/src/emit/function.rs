@@ -53,6 +53,9 @@ pub struct FnEmitter<'a> {
     /// The type whose `fma` fused products call (`elgen_runtime::isa::Arith`), or `None`
     /// for `math::fma`.
     arith: Option<TokenStream>,
+    /// The lane type (`elgen_runtime::batch::F64x4`) when every value holds four states'
+    /// values ([`Self::with_lanes`]).
+    lanes: Option<TokenStream>,
 }
 
 impl<'a> FnEmitter<'a> {
@@ -63,6 +66,7 @@ impl<'a> FnEmitter<'a> {
             inputs,
             params_base: quote!(self),
             arith: None,
+            lanes: None,
         }
     }
 
@@ -70,6 +74,16 @@ impl<'a> FnEmitter<'a> {
     /// of a kernel (`elgen_runtime::isa::dispatch`) instead of `math::fma(…)`.
     pub fn with_arith(mut self, arith: TokenStream) -> Self {
         self.arith = Some(arith);
+        self
+    }
+
+    /// Every value in the lanes of `lanes` (`elgen_runtime::batch::F64x4`): the vector
+    /// arguments are arrays of four vectors (`q: &[Vector<N>; 4]`), each coordinate read
+    /// as the lanes of the four states, parameters and constants splat to all lanes, the
+    /// same operations in the same order as the single-state code (lane `k` is the
+    /// single-state function at state `k`, bit for bit). Needs [`Self::with_arith`].
+    pub fn with_lanes(mut self, lanes: TokenStream) -> Self {
+        self.lanes = Some(lanes);
         self
     }
 
@@ -133,11 +147,32 @@ impl<'a> FnEmitter<'a> {
             .into_iter()
             .collect();
         let mut batched: BTreeSet<u32> = BTreeSet::new();
+        // in lanes mode the same grouping, each angle's four states in the lanes of one
+        // `sin_cos` (the polynomial of `sin_cos4`): lane k computes what the single-state
+        // function computes at state k, bit for bit
         for group in angles.chunks(SIN_COS_LANES) {
             // a last single angle beside a group of four: one scalar call, which overlaps
             // with the lanes (UR5 2–3 % faster than a padded pair); alone: a padded pair,
             // branch-free (the two-link M 21 → 16 ns)
             if group.len() == 1 && angles.len() > 1 {
+                continue;
+            }
+            if let Some(l) = &self.lanes {
+                used_args.insert("q");
+                for &i in group {
+                    let name = |f: fn(u32) -> Leaf| {
+                        if live_leaves.contains(&f(i)) {
+                            let x = leaf_ident(f(i));
+                            quote!(#x)
+                        } else {
+                            quote!(_)
+                        }
+                    };
+                    let (s, c) = (name(Leaf::SinQ), name(Leaf::CosQ));
+                    let iu = Literal::usize_unsuffixed(i as usize);
+                    stmts.extend(quote!(let (#s, #c) = #l::gather(q, #iu).sin_cos();));
+                }
+                batched.extend(group.iter().copied());
                 continue;
             }
             let (lanes, func) = if group.len() <= 2 {
@@ -177,22 +212,34 @@ impl<'a> FnEmitter<'a> {
                         Leaf::Q(i) => {
                             used_args.insert("q");
                             let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(quote!(let #name = q[#i];));
+                            stmts.extend(match &self.lanes {
+                                Some(l) => quote!(let #name = #l::gather(q, #i);),
+                                None => quote!(let #name = q[#i];),
+                            });
                         }
                         Leaf::Qd(i) => {
                             used_args.insert("qd");
                             let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(quote!(let #name = qd[#i];));
+                            stmts.extend(match &self.lanes {
+                                Some(l) => quote!(let #name = #l::gather(qd, #i);),
+                                None => quote!(let #name = qd[#i];),
+                            });
                         }
                         Leaf::Qdd(i) => {
                             used_args.insert("qdd");
                             let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(quote!(let #name = qdd[#i];));
+                            stmts.extend(match &self.lanes {
+                                Some(l) => quote!(let #name = #l::gather(qdd, #i);),
+                                None => quote!(let #name = qdd[#i];),
+                            });
                         }
                         Leaf::Param(i) => {
                             let field = format_ident!("{}", self.inputs.params[i as usize]);
                             let base = &self.params_base;
-                            stmts.extend(quote!(let #name = #base.#field;));
+                            stmts.extend(match &self.lanes {
+                                Some(l) => quote!(let #name = #l::splat(#base.#field);),
+                                None => quote!(let #name = #base.#field;),
+                            });
                         }
                         Leaf::SinQ(i) | Leaf::CosQ(i) if batched.contains(&i) => {}
                         Leaf::SinQ(i) => {
@@ -200,12 +247,21 @@ impl<'a> FnEmitter<'a> {
                             let both = live_leaves.contains(&Leaf::CosQ(i));
                             let s = leaf_ident(Leaf::SinQ(i));
                             let iu = Literal::usize_unsuffixed(i as usize);
+                            let x = match &self.lanes {
+                                Some(l) => quote!(#l::gather(q, #iu)),
+                                None => quote!(q[#iu]),
+                            };
                             if both {
                                 let c = leaf_ident(Leaf::CosQ(i));
-                                let rt = &self.inputs.runtime;
-                                stmts.extend(quote!(let (#s, #c) = #rt::math::sin_cos(q[#iu]);));
+                                stmts.extend(match &self.lanes {
+                                    Some(_) => quote!(let (#s, #c) = #x.sin_cos_each();),
+                                    None => {
+                                        let rt = &self.inputs.runtime;
+                                        quote!(let (#s, #c) = #rt::math::sin_cos(#x);)
+                                    }
+                                });
                             } else {
-                                stmts.extend(quote!(let #s = q[#iu].sin();));
+                                stmts.extend(quote!(let #s = #x.sin();));
                             }
                         }
                         Leaf::CosQ(i) => {
@@ -214,7 +270,10 @@ impl<'a> FnEmitter<'a> {
                             if !both {
                                 let c = leaf_ident(Leaf::CosQ(i));
                                 let iu = Literal::usize_unsuffixed(i as usize);
-                                stmts.extend(quote!(let #c = q[#iu].cos();));
+                                stmts.extend(match &self.lanes {
+                                    Some(l) => quote!(let #c = #l::gather(q, #iu).cos();),
+                                    None => quote!(let #c = q[#iu].cos();),
+                                });
                             }
                         }
                     }
@@ -482,15 +541,22 @@ impl<'a> FnEmitter<'a> {
         let (a, b, c) = (self.operand(f.a), self.operand(f.b), self.operand(f.c));
         let a = if f.neg_product { quote!(-#a) } else { a };
         let c = if f.neg_addend { quote!(-#c) } else { c };
-        match &self.arith {
-            Some(arith) => quote!(#arith::fma(#a, #b, #c)),
-            None => quote!(#rt::math::fma(#a, #b, #c)),
+        match (&self.arith, &self.lanes) {
+            (Some(arith), Some(l)) => quote!(#l::fma::<#arith>(#a, #b, #c)),
+            (Some(arith), None) => quote!(#arith::fma(#a, #b, #c)),
+            (None, _) => quote!(#rt::math::fma(#a, #b, #c)),
         }
     }
 
     fn operand(&self, id: Id) -> TokenStream {
         match *self.graph.node(id) {
-            Node::Const(c) => lit(c),
+            Node::Const(c) => {
+                let l = lit(c);
+                match &self.lanes {
+                    Some(lanes) => quote!(#lanes::splat(#l)),
+                    None => l,
+                }
+            }
             Node::Leaf(l) => {
                 let x = leaf_ident(l);
                 quote!(#x)
@@ -540,7 +606,10 @@ impl<'a> FnEmitter<'a> {
         match *self.graph.node(a) {
             Node::Const(c) => {
                 let l = lit(c);
-                quote!((#l as f64).#call)
+                match &self.lanes {
+                    Some(lanes) => quote!(#lanes::splat((#l as f64).#call)),
+                    None => quote!((#l as f64).#call),
+                }
             }
             _ => {
                 let a = self.operand(a);

@@ -39,6 +39,10 @@ pub struct EmitOptions {
     pub define_struct: bool,
     /// Emit `impl Default` with the description's parameter values.
     pub define_default: bool,
+    /// Emit SIMD batched functions (`elgen_runtime::DynamicsBatch` over four states in
+    /// `F64x4` lanes) for straight-line models; otherwise (and in the rolled form) the
+    /// trait's provided methods evaluate the states in turn.
+    pub batch: bool,
 }
 
 impl Default for EmitOptions {
@@ -50,6 +54,7 @@ impl Default for EmitOptions {
             runtime_path: String::from("::elgen_runtime"),
             define_struct: true,
             define_default: true,
+            batch: false,
         }
     }
 }
@@ -59,12 +64,16 @@ impl Default for EmitOptions {
 /// fingers), then the two triangular solves. `m` holds `M`'s entries row-major, `nle` the
 /// values of `C q̇ + G`; `tau` is the function's argument. A pivot that is not positive
 /// returns `DynamicsError::NotPositiveDefinite`, a non-finite result `NonFinite`.
+/// With `lanes` (the lane type, `elgen_runtime::batch::F64x4`) the values hold four
+/// states: no early return, each lane's pivots are checked into a mask and
+/// `batch::solutions` makes each lane's result.
 fn cholesky_solve_tokens(
     n: usize,
     m: &[TokenStream],
     m_zero: &[bool],
     nle: &[TokenStream],
     rt: &syn::Path,
+    lanes: Option<&TokenStream>,
 ) -> TokenStream {
     let l = |i: usize, j: usize| format_ident!("l{}_{}", i, j);
     let inv = |j: usize| format_ident!("inv{}", j);
@@ -81,15 +90,23 @@ fn cholesky_solve_tokens(
             }
         }
         let (ljj, ij) = (l(j, j), inv(j));
-        out.extend(quote! {
-            let #ljj = #d;
-            if !(#ljj > 0.0) {
-                return ::core::result::Result::Err(#rt::DynamicsError::NotPositiveDefinite {
-                    q: q.iter().copied().collect(),
-                });
-            }
-            let #ljj = #ljj.sqrt();
-            let #ij = 1.0 / #ljj;
+        out.extend(match lanes {
+            Some(lanes) => quote! {
+                let #ljj = #d;
+                let positive = positive & #ljj.positive();
+                let #ljj = #ljj.sqrt();
+                let #ij = #lanes::splat(1.0) / #ljj;
+            },
+            None => quote! {
+                let #ljj = #d;
+                if !(#ljj > 0.0) {
+                    return ::core::result::Result::Err(#rt::DynamicsError::NotPositiveDefinite {
+                        q: q.iter().copied().collect(),
+                    });
+                }
+                let #ljj = #ljj.sqrt();
+                let #ij = 1.0 / #ljj;
+            },
         });
         nonzero[j][j] = true;
         for i in j + 1..n {
@@ -112,7 +129,10 @@ fn cholesky_solve_tokens(
     let y = |i: usize| format_ident!("y{}", i);
     for i in 0..n {
         let b = &nle[i];
-        let mut e = quote!(tau[#i] - #b);
+        let mut e = match lanes {
+            Some(lanes) => quote!(#lanes::gather(tau, #i) - #b),
+            None => quote!(tau[#i] - #b),
+        };
         for k in 0..i {
             if nonzero[i][k] {
                 let (lik, yk) = (l(i, k), y(k));
@@ -138,6 +158,13 @@ fn cholesky_solve_tokens(
     }
     let xs = (0..n).map(x);
     let xs2 = (0..n).map(x);
+    if lanes.is_some() {
+        return quote! {
+            let positive: u8 = 0b1111;
+            #out
+            #rt::batch::solutions(positive, [#(#xs),*], q)
+        };
+    }
     quote! {
         #out
         if !(true #( && #xs.is_finite() )*) {
@@ -388,7 +415,7 @@ pub fn dynamics_tokens_with(
             .iter()
             .map(|&id| sd.graph.as_const(id) == Some(0.0))
             .collect();
-        let solve = cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], &rt);
+        let solve = cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], &rt, None);
         quote!({ #body #solve })
     };
     stage("emit frame_pose");
@@ -438,7 +465,7 @@ pub fn dynamics_tokens_with(
                 .unwrap_or(0),
         }
     };
-    let (bodies, kernels, methods) = dispatch::dispatched(
+    let (bodies, mut kernels, mut methods) = dispatch::dispatched(
         &quote!(#rt),
         &ty,
         &n_lit,
@@ -467,6 +494,15 @@ pub fn dynamics_tokens_with(
     );
     let allow = quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]);
     let dynamics_impl = dynamics_impl(&quote!(#rt), &ty, &n_lit, allow.clone(), bodies);
+    let batch_impl = if unrolled && opts.batch {
+        stage("emit batched functions");
+        let b = batch_methods(sd, &inputs, &rt, &ty, &n_lit, &ops);
+        kernels.extend(b.kernels);
+        methods.extend(b.methods);
+        b.implementation
+    } else {
+        quote!(impl #rt::DynamicsBatch<#n_lit> for #ty {})
+    };
     quote! {
         #items
 
@@ -480,6 +516,127 @@ pub fn dynamics_tokens_with(
 
         #derived
         #dynamics_impl
+
+        #derived
+        #allow
+        #batch_impl
+    }
+}
+
+/// The SIMD implementation of `DynamicsBatch` of a straight-line model: its kernels,
+/// inherent `<name>_with` methods and the trait impl.
+struct BatchMethods {
+    kernels: TokenStream,
+    methods: TokenStream,
+    implementation: TokenStream,
+}
+
+/// `M`, `τ`, `C q̇ + G` and forward dynamics at four states in `elgen_runtime::batch::F64x4`
+/// lanes ([`FnEmitter::with_lanes`]), each dispatched exactly when its single-state method
+/// is (the same [`dispatch::cost`]), so that lane `k` runs the single-state call's
+/// arithmetic and rounds as it does.
+fn batch_methods(
+    sd: &SymbolicDynamics,
+    inputs: &Inputs,
+    rt: &syn::Path,
+    ty: &proc_macro2::Ident,
+    n_lit: &proc_macro2::Literal,
+    ops: &dyn Fn(&str) -> usize,
+) -> BatchMethods {
+    let n = sd.dof;
+    // each body names the lane type `L` (a local alias) to keep the emitted code short
+    let lanes = quote!(L);
+    let emit = |roots: &[crate::sym::Id], args: &[&str]| {
+        let (body, vals) = FnEmitter::new(&sd.graph, inputs)
+            .with_arith(quote!(A))
+            .with_lanes(lanes.clone())
+            .emit(roots, args);
+        (quote!(type L = #rt::batch::F64x4; #body), vals)
+    };
+    let vec_n = quote!(#rt::Vector<#n_lit>);
+    let mat_n = quote!(#rt::Matrix<#n_lit>);
+    let states = quote!([#vec_n; #rt::batch::LANES]);
+    let arg = |name: &str| dispatch::Param::by_ref(name, states.clone());
+    let vectors = |roots: &[crate::sym::Id], args: &[&str]| {
+        let (body, vals) = emit(roots, args);
+        quote!({ #body #rt::batch::vectors([#(#vals),*]) })
+    };
+    let m = {
+        let (body, vals) = emit(&sd.mass_matrix, &["q"]);
+        let cols = (0..n).map(|j| {
+            let col = (0..n).map(|i| &vals[i * n + j]);
+            quote!([#(#col),*])
+        });
+        quote!({ #body #rt::batch::matrices([#(#cols),*]) })
+    };
+    let tau = vectors(&sd.inverse_dynamics, &["q", "qd", "qdd"]);
+    let nle = vectors(&sd.nonlinear_effects, &["q", "qd"]);
+    let fdyn = {
+        let mut roots = sd.mass_matrix.clone();
+        roots.extend(&sd.nonlinear_effects);
+        let (body, vals) = emit(&roots, &["q", "qd"]);
+        let zero: Vec<bool> = sd
+            .mass_matrix
+            .iter()
+            .map(|&id| sd.graph.as_const(id) == Some(0.0))
+            .collect();
+        let solve =
+            cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], rt, Some(&lanes));
+        quote!({ #body #solve })
+    };
+    let rtt = quote!(#rt);
+    let mut kernels = TokenStream::new();
+    let mut methods = TokenStream::new();
+    let mut wrap = |name: &str, of: &str, params: &[dispatch::Param], ret: TokenStream, body| {
+        let m = dispatch::method(&rtt, ty, name, params, &ret, body, ops(of));
+        kernels.extend(m.kernel);
+        methods.extend(m.method);
+        m.call
+    };
+    let m = wrap(
+        "mass_matrix_batch",
+        "mass_matrix",
+        &[arg("q")],
+        quote!([#mat_n; #rt::batch::LANES]),
+        m,
+    );
+    let tau = wrap(
+        "inverse_dynamics_batch",
+        "inverse_dynamics",
+        &[arg("q"), arg("qd"), arg("qdd")],
+        states.clone(),
+        tau,
+    );
+    let nle = wrap(
+        "nonlinear_effects_batch",
+        "nonlinear_effects",
+        &[arg("q"), arg("qd")],
+        states.clone(),
+        nle,
+    );
+    let results = quote!(
+        [::core::result::Result<#vec_n, #rt::DynamicsError>; #rt::batch::LANES]
+    );
+    let fdyn = wrap(
+        "forward_dynamics_batch",
+        "forward_dynamics",
+        &[arg("q"), arg("qd"), arg("tau")],
+        results.clone(),
+        fdyn,
+    );
+    let implementation = quote! {
+        impl #rt::DynamicsBatch<#n_lit> for #ty {
+            const SIMD: bool = true;
+            fn mass_matrix_batch(&self, q: &#states) -> [#mat_n; #rt::batch::LANES] #m
+            fn inverse_dynamics_batch(&self, q: &#states, qd: &#states, qdd: &#states) -> #states #tau
+            fn nonlinear_effects_batch(&self, q: &#states, qd: &#states) -> #states #nle
+            fn forward_dynamics_batch(&self, q: &#states, qd: &#states, tau: &#states) -> #results #fdyn
+        }
+    };
+    BatchMethods {
+        kernels,
+        methods,
+        implementation,
     }
 }
 

@@ -357,6 +357,10 @@ pub(super) fn rolled_tokens(
 
         #derived
         #dynamics_impl
+
+        // many states per call: the single-state recursions in turn
+        #derived
+        impl #rt::DynamicsBatch<#n> for #ty {}
     }
 }
 

@@ -15,6 +15,7 @@ pub fn model(name: &str) -> Model {
     let (file, opts) = match name {
         "two_link" => ("two_link.urdf", ModelOptions::default()),
         "ur5" => ("ur5_robot.urdf", ModelOptions::default()),
+        "panda" => ("panda.urdf", ModelOptions::default()),
         "panda9" => (
             "panda.urdf",
             ModelOptions::default().with_mimic(MimicMode::Independent),

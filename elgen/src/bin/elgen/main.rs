@@ -149,6 +149,10 @@ struct GenerateArgs {
     /// from 17 coordinates on).
     #[arg(long, value_enum, default_value = "auto")]
     form: FormArg,
+    /// Also generate SIMD batched dynamics: four states per call in AVX2 lanes
+    /// (`DynamicsBatch`; about twice the generated code and compile time).
+    #[arg(long)]
+    batch: bool,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy)]
@@ -531,6 +535,7 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
             FormArg::Unrolled => elgen::emit::tree::Form::Unrolled,
             FormArg::Rolled => elgen::emit::tree::Form::Rolled,
         },
+        batch: args.batch,
         ..elgen::pipeline::Request::file(&path)
     };
     let g = with_progress("deriving and emitting the dynamics", |stage| {

@@ -1,0 +1,626 @@
+//! Many states per call: [`DynamicsBatch`] evaluates `M`, `τ`, `C q̇ + G` and forward
+//! dynamics at [`LANES`] states at once.
+//!
+//! Generated straight-line models implement it with their own code run on [`F64x4`]
+//! values: every intermediate of the single-state function holds the four states' values
+//! in SIMD registers, so one instruction does the work of two or four calls. The rolled
+//! form and hand-written models take the provided methods, which call the single-state
+//! methods in turn ([`DynamicsBatch::SIMD`] tells which).
+//!
+//! **Rounding.** Lane `k` of a batched function performs the same IEEE operations in the
+//! same order as the single-state function at state `k`, with the same arithmetic
+//! ([`crate::isa::Arith`]; a batched function is dispatched exactly when its single-state
+//! function is): the results are bit-identical to the single-state calls run in the same
+//! [`crate::isa::Mode`] (tested in `robots/tests/batch.rs`).
+//!
+//! **Registers.** On x86-64 an [`F64x4`] is two SSE2 registers (`__m128d`) in a build
+//! with the default target features and one AVX register (`__m256d`) in a build that
+//! targets AVX (`-C target-cpu=native` on such a machine); elsewhere four `f64`. The
+//! operations are `core::arch` intrinsics through `safe_arch` (already under `wide`),
+//! whose safe wrappers exist exactly where the build enables the intrinsic's target
+//! feature. Plain `[f64; 4]` lanes are not enough on x86-64: LLVM's
+//! superword vectorizer does not find them in functions of thousands of operations whose
+//! results are stored state by state (measured: the UR5 τ batch ran as scalar code, no
+//! faster per state than four single-state calls). A default build does not use 256-bit
+//! registers even inside the AVX2 + FMA variant of [`crate::isa::dispatch`]: that would
+//! take AVX intrinsics in code compiled without AVX, which Rust allows only as `unsafe`
+//! calls guarded by the CPU check, in every generated expression.
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+use crate::isa::Arith;
+use crate::{Dynamics, DynamicsError, Matrix, Vector};
+
+/// States per batched call.
+pub const LANES: usize = 4;
+
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+mod repr {
+    use safe_arch::*;
+
+    pub type Repr = m256d;
+
+    #[inline(always)]
+    pub fn new(x: [f64; 4]) -> Repr {
+        m256d::from_array(x)
+    }
+    #[inline(always)]
+    pub fn splat(x: f64) -> Repr {
+        set_splat_m256d(x)
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f64; 4] {
+        r.to_array()
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        add_m256d(a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        sub_m256d(a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        mul_m256d(a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        div_m256d(a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        sqrt_m256d(a)
+    }
+    /// Sign bits flipped (what `-x` does per lane).
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        bitxor_m256d(a, set_splat_m256d(-0.0))
+    }
+    /// `a·b + c` as [`crate::math::fma`] computes it in this build.
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        #[cfg(target_feature = "fma")]
+        {
+            fused_mul_add_m256d(a, b, c)
+        }
+        #[cfg(not(target_feature = "fma"))]
+        {
+            add_m256d(mul_m256d(a, b), c)
+        }
+    }
+    /// Bit `k` set where lane `k` is greater than zero (ordered: false for NaN).
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        let gt = cmp_op_mask_m256d::<{ cmp_op!(GreaterThanOrdered) }>(a, zeroed_m256d());
+        move_mask_m256d(gt) as u8
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+mod repr {
+    use safe_arch::*;
+
+    pub type Repr = [m128d; 2];
+
+    #[inline(always)]
+    fn pair(f: impl Fn(m128d, m128d) -> m128d, a: Repr, b: Repr) -> Repr {
+        [f(a[0], b[0]), f(a[1], b[1])]
+    }
+    #[inline(always)]
+    pub fn new(x: [f64; 4]) -> Repr {
+        [
+            m128d::from_array([x[0], x[1]]),
+            m128d::from_array([x[2], x[3]]),
+        ]
+    }
+    #[inline(always)]
+    pub fn splat(x: f64) -> Repr {
+        [set_splat_m128d(x); 2]
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f64; 4] {
+        let ([a, b], [c, d]) = (r[0].to_array(), r[1].to_array());
+        [a, b, c, d]
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        pair(add_m128d, a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        pair(sub_m128d, a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        pair(mul_m128d, a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        pair(div_m128d, a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        a.map(sqrt_m128d)
+    }
+    /// Sign bits flipped (what `-x` does per lane).
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        a.map(|x| bitxor_m128d(x, set_splat_m128d(-0.0)))
+    }
+    /// `a·b + c` as [`crate::math::fma`] computes it in this build (no FMA: two roundings).
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        add(mul(a, b), c)
+    }
+    /// Bit `k` set where lane `k` is greater than zero (ordered: false for NaN).
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        let gt = |x| move_mask_m128d(cmp_gt_mask_m128d(x, zeroed_m128d())) as u8;
+        gt(a[0]) | gt(a[1]) << 2
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod repr {
+    pub type Repr = [f64; 4];
+
+    #[inline(always)]
+    fn zip(f: impl Fn(f64, f64) -> f64, a: Repr, b: Repr) -> Repr {
+        core::array::from_fn(|k| f(a[k], b[k]))
+    }
+    #[inline(always)]
+    pub fn new(x: [f64; 4]) -> Repr {
+        x
+    }
+    #[inline(always)]
+    pub fn splat(x: f64) -> Repr {
+        [x; 4]
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f64; 4] {
+        r
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a + b, a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a - b, a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a * b, a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a / b, a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        a.map(f64::sqrt)
+    }
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        a.map(|x| -x)
+    }
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        core::array::from_fn(|k| crate::math::fma(a[k], b[k], c[k]))
+    }
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        (0..4).fold(0, |m, k| m | ((a[k] > 0.0) as u8) << k)
+    }
+}
+
+/// Four `f64` lanes: one value of a generated function at [`LANES`] states (SIMD
+/// registers, see the module documentation).
+#[derive(Clone, Copy)]
+pub struct F64x4(repr::Repr);
+
+impl core::fmt::Debug for F64x4 {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_tuple("F64x4").field(&self.to_array()).finish()
+    }
+}
+
+impl PartialEq for F64x4 {
+    fn eq(&self, o: &Self) -> bool {
+        self.to_array() == o.to_array()
+    }
+}
+
+impl F64x4 {
+    /// The lanes `x`.
+    #[inline(always)]
+    pub fn new(x: [f64; LANES]) -> Self {
+        F64x4(repr::new(x))
+    }
+
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f64; LANES] {
+        repr::array(self.0)
+    }
+
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: f64) -> Self {
+        F64x4(repr::splat(x))
+    }
+
+    /// Entry `i` of each of the four vectors `v`.
+    #[inline(always)]
+    pub fn gather<const N: usize>(v: &[Vector<N>; LANES], i: usize) -> Self {
+        Self::new([v[0][i], v[1][i], v[2][i], v[3][i]])
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self::new(self.to_array().map(f))
+    }
+
+    /// `a·b + c` per lane with the arithmetic `A`: the build's ([`crate::math::fma`]) for
+    /// [`crate::isa::Portable`], one rounding for [`crate::isa::Fused`].
+    #[inline(always)]
+    pub fn fma<A: Arith>(a: Self, b: Self, c: Self) -> Self {
+        if A::FUSED {
+            let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
+            Self::new(core::array::from_fn(|k| a[k].mul_add(b[k], c[k])))
+        } else {
+            F64x4(repr::fma_build(a.0, b.0, c.0))
+        }
+    }
+
+    /// Sine and cosine of each lane by the polynomial of [`crate::math::sin_cos4`] (what
+    /// the single-state functions use for angles they group in lanes).
+    #[inline(always)]
+    pub fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = crate::math::sin_cos4(self.to_array());
+        (Self::new(s), Self::new(c))
+    }
+
+    /// Sine and cosine of each lane by [`crate::math::sin_cos`] (what the single-state
+    /// functions use for a lone angle).
+    #[inline(always)]
+    pub fn sin_cos_each(self) -> (Self, Self) {
+        let [(s0, c0), (s1, c1), (s2, c2), (s3, c3)] = self.to_array().map(crate::math::sin_cos);
+        (Self::new([s0, s1, s2, s3]), Self::new([c0, c1, c2, c3]))
+    }
+
+    /// `f64::sin` of each lane.
+    #[inline(always)]
+    pub fn sin(self) -> Self {
+        self.map(f64::sin)
+    }
+
+    /// `f64::cos` of each lane.
+    #[inline(always)]
+    pub fn cos(self) -> Self {
+        self.map(f64::cos)
+    }
+
+    /// Tangent of each lane.
+    #[inline(always)]
+    pub fn tan(self) -> Self {
+        self.map(f64::tan)
+    }
+
+    /// `eˣ` of each lane.
+    #[inline(always)]
+    pub fn exp(self) -> Self {
+        self.map(f64::exp)
+    }
+
+    /// Natural logarithm of each lane.
+    #[inline(always)]
+    pub fn ln(self) -> Self {
+        self.map(f64::ln)
+    }
+
+    /// Square root of each lane (correctly rounded, as `f64::sqrt`).
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        F64x4(repr::sqrt(self.0))
+    }
+
+    /// Each lane to the integer power `n`.
+    #[inline(always)]
+    pub fn powi(self, n: i32) -> Self {
+        self.map(|x| x.powi(n))
+    }
+
+    /// Bit `k` set where lane `k` is greater than zero (false for NaN).
+    #[inline(always)]
+    pub fn positive(self) -> u8 {
+        repr::positive(self.0)
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident) => {
+        impl $tr for F64x4 {
+            type Output = F64x4;
+            #[inline(always)]
+            fn $f(self, o: F64x4) -> F64x4 {
+                F64x4(repr::$f(self.0, o.0))
+            }
+        }
+    };
+}
+lane_op!(Add, add);
+lane_op!(Sub, sub);
+lane_op!(Mul, mul);
+lane_op!(Div, div);
+
+impl Neg for F64x4 {
+    type Output = F64x4;
+    #[inline(always)]
+    fn neg(self) -> F64x4 {
+        F64x4(repr::neg(self.0))
+    }
+}
+
+/// The four matrices whose entry `(i, j)` is lane `k` of `cols[j][i]` (column-major, as
+/// `nalgebra`'s `From<[[T; R]; C]>`).
+#[inline(always)]
+pub fn matrices<const N: usize>(cols: [[F64x4; N]; N]) -> [Matrix<N>; LANES] {
+    // loops rather than `from_fn` closures, which LLVM leaves as calls in functions this
+    // long
+    let mut out = [Matrix::<N>::zeros(); LANES];
+    for (j, col) in cols.iter().enumerate() {
+        for (i, x) in col.iter().enumerate() {
+            let x = x.to_array();
+            for (m, x) in out.iter_mut().zip(x) {
+                m[(i, j)] = x;
+            }
+        }
+    }
+    out
+}
+
+/// The four vectors whose entry `i` is lane `k` of `v[i]`.
+#[inline(always)]
+pub fn vectors<const N: usize>(v: [F64x4; N]) -> [Vector<N>; LANES] {
+    let mut out = [Vector::<N>::zeros(); LANES];
+    for (i, x) in v.iter().enumerate() {
+        let x = x.to_array();
+        for (o, x) in out.iter_mut().zip(x) {
+            o[i] = x;
+        }
+    }
+    out
+}
+
+/// The forward-dynamics results of a batched Cholesky solve: lane `k` of `qdd` where bit
+/// `k` of `positive` says every pivot was positive and the lane is finite;
+/// `NotPositiveDefinite` (at `q[k]`) where a pivot was not, `NonFinite` otherwise.
+#[inline(always)]
+pub fn solutions<const N: usize>(
+    positive: u8,
+    qdd: [F64x4; N],
+    q: &[Vector<N>; LANES],
+) -> [Result<Vector<N>, DynamicsError>; LANES] {
+    let v = vectors(qdd);
+    core::array::from_fn(|k| {
+        if positive & (1 << k) == 0 {
+            Err(DynamicsError::NotPositiveDefinite {
+                q: q[k].iter().copied().collect(),
+            })
+        } else if v[k].iter().all(|x| x.is_finite()) {
+            Ok(v[k])
+        } else {
+            Err(DynamicsError::NonFinite {
+                what: "forward dynamics q̈",
+            })
+        }
+    })
+}
+
+/// A model's dynamics at [`LANES`] states per call. The provided methods call the
+/// single-state methods of [`Dynamics`] in turn; generated straight-line models override
+/// them with SIMD code ([`Self::SIMD`]). The `*_many` methods run slices of any length
+/// through the batched ones.
+pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
+    /// Whether the batched methods compute the lanes together in SIMD registers (generated
+    /// straight-line code) rather than one state after another.
+    const SIMD: bool = false;
+
+    /// `M(q)` at four configurations.
+    fn mass_matrix_batch(&self, q: &[Vector<N>; LANES]) -> [Matrix<N>; LANES] {
+        core::array::from_fn(|k| self.mass_matrix(&q[k]))
+    }
+
+    /// `τ = M q̈ + C q̇ + G` at four states.
+    fn inverse_dynamics_batch(
+        &self,
+        q: &[Vector<N>; LANES],
+        qd: &[Vector<N>; LANES],
+        qdd: &[Vector<N>; LANES],
+    ) -> [Vector<N>; LANES] {
+        core::array::from_fn(|k| self.inverse_dynamics(&q[k], &qd[k], &qdd[k]))
+    }
+
+    /// `C(q, q̇) q̇ + G(q)` at four states.
+    fn nonlinear_effects_batch(
+        &self,
+        q: &[Vector<N>; LANES],
+        qd: &[Vector<N>; LANES],
+    ) -> [Vector<N>; LANES] {
+        core::array::from_fn(|k| self.nonlinear_effects(&q[k], &qd[k]))
+    }
+
+    /// `q̈ = M⁻¹ (τ − C q̇ − G)` at four states, each lane its own result (a state whose
+    /// mass matrix is not positive definite fails alone).
+    fn forward_dynamics_batch(
+        &self,
+        q: &[Vector<N>; LANES],
+        qd: &[Vector<N>; LANES],
+        tau: &[Vector<N>; LANES],
+    ) -> [Result<Vector<N>, DynamicsError>; LANES] {
+        core::array::from_fn(|k| self.forward_dynamics(&q[k], &qd[k], &tau[k]))
+    }
+
+    /// [`Self::mass_matrix_batch`] over a slice: `out[i] = M(q[i])`.
+    ///
+    /// # Panics
+    /// If `out` and `q` differ in length.
+    fn mass_matrix_many(&self, q: &[Vector<N>], out: &mut [Matrix<N>]) {
+        assert_eq!(
+            q.len(),
+            out.len(),
+            "mass_matrix_many: q and out differ in length"
+        );
+        for_lanes(out, |i| [&q[i]], |[q]| self.mass_matrix_batch(q));
+    }
+
+    /// [`Self::inverse_dynamics_batch`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn inverse_dynamics_many(
+        &self,
+        q: &[Vector<N>],
+        qd: &[Vector<N>],
+        qdd: &[Vector<N>],
+        out: &mut [Vector<N>],
+    ) {
+        let n = out.len();
+        assert!(
+            q.len() == n && qd.len() == n && qdd.len() == n,
+            "inverse_dynamics_many: slices differ in length"
+        );
+        for_lanes(
+            out,
+            |i| [&q[i], &qd[i], &qdd[i]],
+            |[q, qd, qdd]| self.inverse_dynamics_batch(q, qd, qdd),
+        );
+    }
+
+    /// [`Self::nonlinear_effects_batch`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn nonlinear_effects_many(&self, q: &[Vector<N>], qd: &[Vector<N>], out: &mut [Vector<N>]) {
+        let n = out.len();
+        assert!(
+            q.len() == n && qd.len() == n,
+            "nonlinear_effects_many: slices differ in length"
+        );
+        for_lanes(
+            out,
+            |i| [&q[i], &qd[i]],
+            |[q, qd]| self.nonlinear_effects_batch(q, qd),
+        );
+    }
+
+    /// [`Self::forward_dynamics_batch`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn forward_dynamics_many(
+        &self,
+        q: &[Vector<N>],
+        qd: &[Vector<N>],
+        tau: &[Vector<N>],
+        out: &mut [Result<Vector<N>, DynamicsError>],
+    ) {
+        let n = out.len();
+        assert!(
+            q.len() == n && qd.len() == n && tau.len() == n,
+            "forward_dynamics_many: slices differ in length"
+        );
+        for_lanes(
+            out,
+            |i| [&q[i], &qd[i], &tau[i]],
+            |[q, qd, tau]| self.forward_dynamics_batch(q, qd, tau),
+        );
+    }
+}
+
+/// Fill `out` four entries at a time with `f` of the inputs `arg(i)` gathered into
+/// groups of [`LANES`]; a last partial group repeats its last state in the unused lanes.
+fn for_lanes<'a, const K: usize, const N: usize, T>(
+    out: &mut [T],
+    arg: impl Fn(usize) -> [&'a Vector<N>; K],
+    f: impl Fn([&[Vector<N>; LANES]; K]) -> [T; LANES],
+) {
+    let n = out.len();
+    let mut start = 0;
+    while start < n {
+        let lanes: [[Vector<N>; K]; LANES] =
+            core::array::from_fn(|k| arg((start + k).min(n - 1)).map(|v| *v));
+        let inputs: [[Vector<N>; LANES]; K] = core::array::from_fn(|a| lanes.map(|l| l[a]));
+        let refs: [&[Vector<N>; LANES]; K] = core::array::from_fn(|a| &inputs[a]);
+        for (k, r) in f(refs).into_iter().enumerate() {
+            if start + k < n {
+                out[start + k] = r;
+            }
+        }
+        start += LANES;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::isa::Portable;
+
+    #[test]
+    fn lanes_are_the_scalar_operations() {
+        let a = F64x4::new([1.5, -2.0, 0.25, 3.0]);
+        let b = F64x4::new([0.5, 4.0, -8.0, 1e-3]);
+        let c = F64x4::splat(0.75);
+        assert_eq!((a + b).to_array(), [2.0, 2.0, -7.75, 3.001]);
+        assert_eq!((a - b).to_array(), [1.0, -6.0, 8.25, 3.0 - 1e-3]);
+        assert_eq!((a * b).to_array(), [0.75, -8.0, -2.0, 3.0 * 1e-3]);
+        assert_eq!((a / b).to_array(), [3.0, -0.5, -0.03125, 3.0 / 1e-3]);
+        assert_eq!((-a).to_array(), [-1.5, 2.0, -0.25, -3.0]);
+        let fused = F64x4::fma::<crate::isa::Fused>(a, b, c).to_array();
+        let portable = F64x4::fma::<Portable>(a, b, c).to_array();
+        let (x, y, z) = (a.to_array(), b.to_array(), c.to_array());
+        for k in 0..LANES {
+            assert_eq!(fused[k], x[k].mul_add(y[k], z[k]));
+            assert_eq!(portable[k], crate::math::fma(x[k], y[k], z[k]));
+        }
+        let (s, co) = a.sin_cos();
+        assert_eq!(
+            (s.to_array(), co.to_array()),
+            crate::math::sin_cos4(a.to_array())
+        );
+        let (s, co) = a.sin_cos_each();
+        for k in 0..LANES {
+            let x = a.to_array()[k];
+            assert_eq!((s.to_array()[k], co.to_array()[k]), crate::math::sin_cos(x));
+            assert_eq!(a.sin().to_array()[k], x.sin());
+            assert_eq!(a.cos().to_array()[k], x.cos());
+            assert_eq!(a.sqrt().to_array()[k].to_bits(), x.sqrt().to_bits());
+        }
+        assert_eq!(F64x4::new([1.0, 0.0, -1.0, f64::NAN]).positive(), 0b0001);
+        assert_eq!(F64x4::new([1.0, 2.0, 1e-300, 5.0]).positive(), 0b1111);
+    }
+
+    #[test]
+    fn matrices_and_vectors_take_lane_k() {
+        let v = [
+            F64x4::new([1.0, 2.0, 3.0, 4.0]),
+            F64x4::new([5.0, 6.0, 7.0, 8.0]),
+        ];
+        let vs = vectors(v);
+        assert_eq!(vs[2], Vector::<2>::new(3.0, 7.0));
+        // column-major: cols[j][i] is entry (i, j)
+        let m = matrices([[v[0], v[1]], [v[1], v[0]]]);
+        assert_eq!(m[1], Matrix::<2>::new(2.0, 6.0, 6.0, 2.0));
+        let q = [Vector::<2>::zeros(); LANES];
+        let r = solutions(0b1011, v, &q);
+        assert_eq!(r[0], Ok(Vector::<2>::new(1.0, 5.0)));
+        assert!(matches!(
+            r[2],
+            Err(DynamicsError::NotPositiveDefinite { .. })
+        ));
+        let r = solutions(0b1111, [F64x4::new([1.0, f64::NAN, 0.0, 0.0]), v[0]], &q);
+        assert!(matches!(r[1], Err(DynamicsError::NonFinite { .. })));
+    }
+}
