@@ -64,8 +64,9 @@ BOOST_DEFS=(-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30
 
 CPU=$(sed -n 's/^model name[[:space:]]*: *//p' /proc/cpuinfo | head -n1)
 
-# build OUT "INPUT FILES" CMD...: run CMD (a compiler command) only when OUT is missing or an
-# input, the command, the compiler's version or the CPU changed since OUT was built.
+# build OUT "INPUT FILES" CMD...: run CMD (a compiler command, under `nice`: the machine is
+# shared) only when OUT is missing or an input, the command, the compiler's version or the
+# CPU changed since OUT was built.
 build() {
   local out=$1 inputs=$2; shift 2
   local key
@@ -74,7 +75,7 @@ build() {
   if [[ ! -e "$out" || "$(cat "$out.key" 2>/dev/null || true)" != "$key" ]]; then
     log "building $(basename "$out")"
     local t0; t0=$(date +%s)
-    "$@"
+    nice "$@"
     echo "$key" >"$out.key"
     log "built $(basename "$out") in $(($(date +%s) - t0)) s"
   fi
