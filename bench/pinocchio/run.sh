@@ -4,6 +4,9 @@
 #   bench/pinocchio/run.sh            # full run (about a minute once built)
 #   bench/pinocchio/run.sh --quick    # 3 short batches per algorithm: a smoke test
 #   bench/pinocchio/run.sh --baseline # the harness for the x86-64 baseline (-O3 only)
+#   bench/pinocchio/run.sh --corpus [STATES_DIR]
+#                                     # the corpus arms (issue 16, item 2) at the states
+#                                     # elgen's side wrote: see bench/corpus/run.sh
 #
 # 1. creates bench/.venv (reused) and pip-installs Pinocchio from PyPI (wheel `pin`, which
 #    ships the C++ headers and shared libraries under site-packages/cmeel.prefix) plus the
@@ -20,6 +23,12 @@
 # Environment: PYTHON (interpreter for the venv, default python3), PIN_BENCH_BATCHES
 # (default 21), PIN_BENCH_BATCH_MS (default 30), PIN_BENCH_JSON (output path, default
 # bench/results/pinocchio.json), CXX (default g++).
+#
+# --corpus: builds corpus.cpp instead of harness.cpp (same flags), exports every URDF of
+# STATES_DIR/list.txt (default bench/build/corpus/states, written by `elgen-corpus-bench
+# --states DIR`), runs it at the states of STATES_DIR and writes
+# bench/results/pinocchio-corpus.json (PIN_BENCH_JSON overrides; with --baseline:
+# pinocchio-corpus-baseline.json).
 set -euo pipefail
 
 PIN_VERSION=4.1.0
@@ -36,14 +45,23 @@ OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio.json}"
 # writes bench/results/pinocchio-baseline.json.
 MARCH=(-march=native)
 HARNESS=harness
-for arg in "$@"; do
-  case "$arg" in
+CORPUS=
+BASELINE=
+while [[ $# -gt 0 ]]; do
+  case "$1" in
     --quick) export PIN_BENCH_BATCHES="${PIN_BENCH_BATCHES:-3}" PIN_BENCH_BATCH_MS="${PIN_BENCH_BATCH_MS:-10}" ;;
-    --baseline) MARCH=(); HARNESS=harness-baseline
+    --baseline) MARCH=(); HARNESS=harness-baseline; BASELINE=1
                 OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio-baseline.json}" ;;
-    *) echo "usage: $0 [--quick] [--baseline]" >&2; exit 2 ;;
+    --corpus) CORPUS="$BENCH/build/corpus/states"
+              if [[ $# -gt 1 && "$2" != --* ]]; then CORPUS=$(cd "$2" && pwd); shift; fi ;;
+    *) echo "usage: $0 [--quick] [--baseline] [--corpus [STATES_DIR]]" >&2; exit 2 ;;
   esac
+  shift
 done
+if [[ -n "$CORPUS" ]]; then
+  HARNESS=corpus${BASELINE:+-baseline}
+  OUT_JSON="${PIN_BENCH_JSON:-$BENCH/results/pinocchio-corpus${BASELINE:+-baseline}.json}"
+fi
 FLAGS="-O3${MARCH[*]:+ ${MARCH[*]}}"
 
 BENCH_TAG=pinocchio-bench
@@ -70,6 +88,45 @@ COMMON=("${DEFS[@]}" -isystem "$PIN_INC" -isystem "$EIGEN_INC" -isystem "$URDF_I
 # x86-64, no -march=native): see export_model.cpp for the ABI reason.
 build "$BUILD/export_model" "$HERE/export_model.cpp" "$CXX" -std=c++17 -O1 "${COMMON[@]}" "$HERE/export_model.cpp" -o "$BUILD/export_model" \
   -L"$PIN_LIB" -lpinocchio_parsers -lpinocchio_default -lboost_serialization -Wl,-rpath,"$PIN_LIB"
+if [[ -n "$CORPUS" ]]; then
+  # --- corpus mode (issue 16, item 2): own harness, the states elgen's side wrote ---------
+  [[ -s "$CORPUS/list.txt" ]] || { log "no $CORPUS/list.txt: run bench/corpus/run.sh (or elgen-corpus-bench --states $CORPUS --states-only) first"; exit 1; }
+  build "$BUILD/$HARNESS" "$HERE/corpus.cpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/corpus.cpp" -o "$BUILD/$HARNESS" \
+    -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
+  mkdir -p "$BUILD/corpus-models"
+  while read -r key urdf; do
+    "$BUILD/export_model" "$urdf" "$BUILD/corpus-models/$key.bin"
+  done <"$CORPUS/list.txt"
+  log "timing $HARNESS ($FLAGS; batches=${PIN_BENCH_BATCHES:-21}, batch_ms=${PIN_BENCH_BATCH_MS:-30}) at the states of $CORPUS"
+  "$BUILD/$HARNESS" "$BUILD/corpus-models" "$CORPUS" "$BUILD/corpus-results.tsv" >&2
+  mkdir -p "$(dirname "$OUT_JSON")"
+  "$VENV/bin/python" - "$BUILD/corpus-results.tsv" "$OUT_JSON" "$HDR_VERSION" "$CPU" "$FLAGS" "$CORPUS/list.txt" \
+    "$("$CXX" --version | head -n1)" "${REQS[*]}" <<'EOF'
+import json, sys, datetime
+tsv, out, version, cpu, flags, listing, compiler, reqs = sys.argv[1:9]
+robots, order = {}, [line.split()[0] for line in open(listing) if line.strip()]
+for line in open(tsv):
+    key, nv, algo, med, mn, mx, med_wall, min_wall, calls, batches = line.rstrip("\n").split("\t")
+    r = robots.setdefault(key, {"nv": int(nv), "wall_median": {}, "calls_per_batch": {}})
+    r[algo + "_ns"] = round(float(med), 1)
+    r["wall_median"][algo + "_ns"] = round(float(med_wall), 1)
+    r["calls_per_batch"][algo] = int(calls)
+    r["batches"] = int(batches)
+assert list(robots) == order, (list(robots), order)
+date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+doc = {"pinocchio_version": version, "pip_requirements": reqs, "compiler": compiler, "cpu": cpu,
+       "date": date, "flags": flags,
+       "protocol": "states of elgen-corpus-bench --states; calibrated batches, median thread CPU ns per call",
+       "robots": robots}
+with open(out, "w") as f:
+    json.dump(doc, f, indent=2)
+    f.write("\n")
+print(f"written to {out}", file=sys.stderr)
+EOF
+  log "wall time $(($(date +%s) - t_start)) s"
+  exit 0
+fi
+
 # The harness: header-only Pinocchio algorithms, compiled here with $FLAGS.
 build "$BUILD/$HARNESS" "$HERE/harness.cpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/$HARNESS" \
   -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
