@@ -5,7 +5,7 @@
 //! results through `black_box` (the timer is robots/benches/common/timer.rs, included).
 //!
 //! ```text
-//! corpus-bench [--json PATH] [--states DIR] [--states-only]
+//! elgen-corpus-bench [--json PATH] [--states DIR] [--states-only]
 //! ```
 //! `--states DIR` writes, per robot, the states and the generated M, C, G, τ, C q̇ + G at
 //! them for bench/pinocchio/run.sh --corpus (`DIR/list.txt`, `DIR/<key>.txt`), which
@@ -15,8 +15,9 @@
 //! forward_dynamics(τ) = q̈ at every state (1e-10 / 1e-8 relative), and, where the robot
 //! is generated as in its Pinocchio fixture (tests/fixtures/corpus/ref/<name>.json, same
 //! coordinates), M, C, G, τ and nle at the fixture's states against the fixture, within
-//! the bound of elgen's angle-snapping note (10 × count × largest change, the bound of
-//! elgen/tests/model_urdf.rs; 1e-9 when nothing was snapped).
+//! the bound of elgen's angle-snapping note (10 × count × largest change, the bound
+//! elgen/tests/model_urdf.rs checks for M and G), and at least 1e-9 (the corpus test's
+//! tolerance, which also covers the snapping of constants within 1e-9 of 0 and ±1).
 
 // (its own `#![allow(dead_code)]` covers the functions not used here)
 #[path = "../../../robots/benches/common/timer.rs"]
@@ -351,7 +352,7 @@ fn main() {
             "--json" => json_out = Some(args.next().expect("--json PATH").into()),
             "--states" => states_dir = Some(PathBuf::from(args.next().expect("--states DIR"))),
             "--states-only" => time = false,
-            _ => panic!("usage: corpus-bench [--json PATH] [--states DIR] [--states-only]"),
+            _ => panic!("usage: elgen-corpus-bench [--json PATH] [--states DIR] [--states-only]"),
         }
     }
     if let Some(d) = &states_dir {
