@@ -9,9 +9,11 @@
 //!
 //! Timing as `bench_table`: 20 seeded random states (five groups of four for the batched
 //! calls), batches of ~2 ms, 31 batches, the median over batches of the thread's CPU time
-//! per call, divided by the states per call; the inputs go through `black_box`. Prints
-//! one line per (robot, function): ns per state single, ns per state batched, and the
-//! ratio (single / batched: how many times more states per second).
+//! per call, divided by the states per call; the inputs go through `black_box`. Each
+//! (single, batched) pair is measured seven times in alternation and each side reported
+//! as its median. Prints one line per (robot, function): ns per state single, ns per
+//! state batched, and the ratio (single / batched: how many times more states per
+//! second).
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -47,50 +49,71 @@ fn groups<const N: usize>(st: &[common::State<N>]) -> Groups<N> {
     }
 }
 
+/// Rounds of each pair of measurements.
+const ROUNDS: usize = 7;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// `[single, batched]`: ns per state of `single(state)` and of `batched(group)` (four
+/// states per call), measured [`ROUNDS`] times in alternation (the load of a shared
+/// machine changes on the scale of seconds), the median of each side.
+fn pair(states: usize, mut single: impl FnMut(usize), mut batched: impl FnMut(usize)) -> [f64; 2] {
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..ROUNDS {
+        a.push(timer::time(states, &mut single).0);
+        b.push(timer::time(states / LANES, &mut batched).0 / LANES as f64);
+    }
+    [median(a), median(b)]
+}
+
 /// ns per state of M, τ, C q̇ + G and forward dynamics: single-state calls, batched calls.
 fn times<const N: usize>(d: &impl DynamicsBatch<N>, st: &[common::State<N>]) -> [[f64; 2]; 4] {
-    let gr = groups(st);
+    let g = groups(st);
     let s = |i: usize| black_box(&st[i]);
     let n = st.len();
-    let b = gr.q.len();
-    let t = |n: usize, f: &mut dyn FnMut(usize)| timer::time(n, f).0;
-    let per = LANES as f64;
     [
-        [
-            t(n, &mut |i| {
+        pair(
+            n,
+            |i| {
                 black_box(d.mass_matrix(&s(i).q));
-            }),
-            t(b, &mut |i| {
-                black_box(d.mass_matrix_batch(black_box(&gr.q[i])));
-            }) / per,
-        ],
-        [
-            t(n, &mut |i| {
+            },
+            |i| {
+                black_box(d.mass_matrix_batch(black_box(&g.q[i])));
+            },
+        ),
+        pair(
+            n,
+            |i| {
                 black_box(d.inverse_dynamics(&s(i).q, &s(i).qd, &s(i).qdd));
-            }),
-            t(b, &mut |i| {
-                let (q, qd, qdd) = black_box((&gr.q[i], &gr.qd[i], &gr.qdd[i]));
+            },
+            |i| {
+                let (q, qd, qdd) = black_box((&g.q[i], &g.qd[i], &g.qdd[i]));
                 black_box(d.inverse_dynamics_batch(q, qd, qdd));
-            }) / per,
-        ],
-        [
-            t(n, &mut |i| {
+            },
+        ),
+        pair(
+            n,
+            |i| {
                 black_box(d.nonlinear_effects(&s(i).q, &s(i).qd));
-            }),
-            t(b, &mut |i| {
-                let (q, qd) = black_box((&gr.q[i], &gr.qd[i]));
+            },
+            |i| {
+                let (q, qd) = black_box((&g.q[i], &g.qd[i]));
                 black_box(d.nonlinear_effects_batch(q, qd));
-            }) / per,
-        ],
-        [
-            t(n, &mut |i| {
+            },
+        ),
+        pair(
+            n,
+            |i| {
                 black_box(d.forward_dynamics(&s(i).q, &s(i).qd, &s(i).tau)).ok();
-            }),
-            t(b, &mut |i| {
-                let (q, qd, tau) = black_box((&gr.q[i], &gr.qd[i], &gr.tau[i]));
+            },
+            |i| {
+                let (q, qd, tau) = black_box((&g.q[i], &g.qd[i], &g.tau[i]));
                 let _ = black_box(d.forward_dynamics_batch(q, qd, tau));
-            }) / per,
-        ],
+            },
+        ),
     ]
 }
 

@@ -95,6 +95,18 @@ mod repr {
         let gt = cmp_op_mask_m256d::<{ cmp_op!(GreaterThanOrdered) }>(a, zeroed_m256d());
         move_mask_m256d(gt) as u8
     }
+    /// The 4 × 4 transpose: lane `j` of output `k` is lane `k` of input `j`.
+    #[inline(always)]
+    pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
+        let (t0, t1) = (unpack_lo_m256d(r[0], r[1]), unpack_hi_m256d(r[0], r[1]));
+        let (t2, t3) = (unpack_lo_m256d(r[2], r[3]), unpack_hi_m256d(r[2], r[3]));
+        [
+            permute2z_m256d::<0x20>(t0, t2),
+            permute2z_m256d::<0x20>(t1, t3),
+            permute2z_m256d::<0x31>(t0, t2),
+            permute2z_m256d::<0x31>(t1, t3),
+        ]
+    }
 }
 
 #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
@@ -159,6 +171,17 @@ mod repr {
         let gt = |x| move_mask_m128d(cmp_gt_mask_m128d(x, zeroed_m128d())) as u8;
         gt(a[0]) | gt(a[1]) << 2
     }
+    /// The 4 × 4 transpose: lane `j` of output `k` is lane `k` of input `j`.
+    #[inline(always)]
+    pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
+        let (lo, hi) = (unpack_low_m128d, unpack_high_m128d);
+        [
+            [lo(r[0][0], r[1][0]), lo(r[2][0], r[3][0])],
+            [hi(r[0][0], r[1][0]), hi(r[2][0], r[3][0])],
+            [lo(r[0][1], r[1][1]), lo(r[2][1], r[3][1])],
+            [hi(r[0][1], r[1][1]), hi(r[2][1], r[3][1])],
+        ]
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -212,6 +235,10 @@ mod repr {
     #[inline(always)]
     pub fn positive(a: Repr) -> u8 {
         (0..4).fold(0, |m, k| m | ((a[k] > 0.0) as u8) << k)
+    }
+    #[inline(always)]
+    pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
+        core::array::from_fn(|k| [r[0][k], r[1][k], r[2][k], r[3][k]])
     }
 }
 
@@ -367,17 +394,11 @@ impl Neg for F64x4 {
 /// `nalgebra`'s `From<[[T; R]; C]>`).
 #[inline(always)]
 pub fn matrices<const N: usize>(cols: [[F64x4; N]; N]) -> [Matrix<N>; LANES] {
-    // loops rather than `from_fn` closures, which LLVM leaves as calls in functions this
-    // long
     let mut out = [Matrix::<N>::zeros(); LANES];
-    for (j, col) in cols.iter().enumerate() {
-        for (i, x) in col.iter().enumerate() {
-            let x = x.to_array();
-            for (m, x) in out.iter_mut().zip(x) {
-                m[(i, j)] = x;
-            }
-        }
-    }
+    scatter(
+        cols.as_flattened(),
+        out.each_mut().map(|m| m.as_mut_slice()),
+    );
     out
 }
 
@@ -385,13 +406,30 @@ pub fn matrices<const N: usize>(cols: [[F64x4; N]; N]) -> [Matrix<N>; LANES] {
 #[inline(always)]
 pub fn vectors<const N: usize>(v: [F64x4; N]) -> [Vector<N>; LANES] {
     let mut out = [Vector::<N>::zeros(); LANES];
-    for (i, x) in v.iter().enumerate() {
-        let x = x.to_array();
-        for (o, x) in out.iter_mut().zip(x) {
-            o[i] = x;
-        }
-    }
+    scatter(&v, out.each_mut().map(|o| o.as_mut_slice()));
     out
+}
+
+/// `out(k)[e] = lane k of v[e]`: whole groups of four entries by a 4 × 4 transpose (four
+/// stores of four values instead of sixteen single ones), the rest lane by lane. Loops,
+/// not `from_fn` closures, which LLVM leaves as calls in functions this long.
+#[inline(always)]
+fn scatter(v: &[F64x4], out: [&mut [f64]; LANES]) {
+    let mut groups = v.chunks_exact(LANES);
+    let mut e = 0;
+    for g in groups.by_ref() {
+        let t = repr::transpose([g[0].0, g[1].0, g[2].0, g[3].0]);
+        for (k, t) in t.into_iter().enumerate() {
+            out[k][e..e + LANES].copy_from_slice(&repr::array(t));
+        }
+        e += LANES;
+    }
+    for x in groups.remainder() {
+        for (k, x) in x.to_array().into_iter().enumerate() {
+            out[k][e] = x;
+        }
+        e += 1;
+    }
 }
 
 /// The forward-dynamics results of a batched Cholesky solve: lane `k` of `qdd` where bit
@@ -600,6 +638,26 @@ mod tests {
         }
         assert_eq!(F64x4::new([1.0, 0.0, -1.0, f64::NAN]).positive(), 0b0001);
         assert_eq!(F64x4::new([1.0, 2.0, 1e-300, 5.0]).positive(), 0b1111);
+    }
+
+    #[test]
+    fn transposed_groups_and_the_remainder_land_in_place() {
+        // 9 and 6 entries: two groups of four and one left over, one group and two
+        let x = |e: usize| F64x4::new(core::array::from_fn(|k| (10 * e + k) as f64));
+        let m = matrices::<3>(core::array::from_fn(|j| {
+            core::array::from_fn(|i| x(3 * j + i))
+        }));
+        let v = vectors::<6>(core::array::from_fn(x));
+        for k in 0..LANES {
+            for j in 0..3 {
+                for i in 0..3 {
+                    assert_eq!(m[k][(i, j)], (10 * (3 * j + i) + k) as f64);
+                }
+            }
+            for i in 0..6 {
+                assert_eq!(v[k][i], (10 * i + k) as f64);
+            }
+        }
     }
 
     #[test]
