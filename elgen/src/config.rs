@@ -180,10 +180,11 @@ impl Config {
     }
 
     /// Also generate SIMD batched dynamics (default false): `M`, `τ`, `C q̇ + G` and
-    /// forward dynamics at four states per call in AVX2 lanes
-    /// (`elgen_runtime::DynamicsBatch`, docs/performance.md). Every model implements the
-    /// trait; without this option (and in the rolled form) it evaluates the states in turn.
-    /// The batched functions roughly double the generated code and its compile time.
+    /// forward dynamics at four states per call in SIMD lanes, bit-identical to the
+    /// single-state calls (`elgen_runtime::DynamicsBatch`; docs/performance.md, "Many
+    /// states per call"). Every model implements the trait; without this option (and in
+    /// the rolled form) it evaluates the states in turn. For the UR5 the batched functions
+    /// make the generated code 1.4× and its release compile time 2.5× as large.
     pub fn batch(&mut self, on: bool) -> &mut Self {
         self.batch = on;
         self

@@ -149,8 +149,8 @@ struct GenerateArgs {
     /// from 17 coordinates on).
     #[arg(long, value_enum, default_value = "auto")]
     form: FormArg,
-    /// Also generate SIMD batched dynamics: four states per call in AVX2 lanes
-    /// (`DynamicsBatch`; about twice the generated code and compile time).
+    /// Also generate SIMD batched dynamics: four states per call in SIMD lanes
+    /// (`DynamicsBatch`; the UR5: 1.4× the generated code, 2.5× its compile time).
     #[arg(long)]
     batch: bool,
 }
