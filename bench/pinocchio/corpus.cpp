@@ -25,10 +25,10 @@
 // TOL is elgen's angle-snapping bound, see bench/corpus/src/main.rs), and tau = M qdd +
 // C qd + G, nle = C qd + G, aba(rnea(qdd)) = qdd must hold (1e-10, 1e-10, 1e-8).
 //
-// Timing: harness.cpp's method, copied (calibrated batches of ~PIN_BENCH_BATCH_MS, one
-// warm-up batch, PIN_BENCH_BATCHES batches, each cycling over the states; median thread CPU
-// time per call; an asm memory barrier on Data and one element of each result in a volatile
-// checksum against dead-code elimination).
+// Timing: harness.cpp's method, shared through timing.hpp (calibrated batches of
+// ~PIN_BENCH_BATCH_MS, one warm-up batch, PIN_BENCH_BATCHES batches, each cycling over the
+// states; median thread CPU time per call; an asm memory barrier on Data and one element of
+// each result in a volatile checksum against dead-code elimination).
 //
 // Build: bench/pinocchio/run.sh --corpus (g++ -O3 -march=native -DNDEBUG, header-only
 // Pinocchio algorithms, like harness.cpp).
@@ -54,18 +54,14 @@
 #include <time.h>
 #include <vector>
 
+#include "timing.hpp"  // escape, g_sink, Timing, timeIt
+
 using Model = pinocchio::Model;
 using Data = pinocchio::Data;
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 
 namespace {
-
-template <class T>
-inline void escape(T* p) {
-  asm volatile("" : : "g"(p) : "memory");
-}
-volatile double g_sink = 0.0;
 
 [[noreturn]] void fail(const std::string& msg) {
   std::cerr << "corpus: FAILED: " << msg << std::endl;
@@ -219,71 +215,6 @@ void check(Bench& b) {
             << " states, vs elgen worst M " << worst[0] << " C " << worst[1] << " G " << worst[2] << " tau "
             << worst[3] << " nle " << worst[4] << " (bound " << b.tol << "), self-consistency " << worst_self
             << "\n";
-}
-
-// --- timing: harness.cpp's, copied -------------------------------------------------------
-struct Timing {
-  double median, min, max;  // thread CPU time per call [ns]
-  double median_wall, min_wall;
-  long calls;
-  int batches;
-};
-
-struct Span {
-  double cpu, wall;  // ns
-};
-
-inline double threadCpuNs() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e9 + ts.tv_nsec;
-}
-
-using Clock = std::chrono::steady_clock;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  size_t n = v.size();
-  return (n % 2) ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-template <class F>
-Timing timeIt(const Bench& b, Data& data, F&& call, int batches, double batch_ms) {
-  const size_t ns = b.states.size();
-  auto run = [&](long calls) -> Span {
-    size_t s = 0;
-    double acc = 0.0;
-    const double c0 = threadCpuNs();
-    const auto t0 = Clock::now();
-    for (long i = 0; i < calls; ++i) {
-      acc += call(b.states[s]);
-      escape(&data);
-      if (++s == ns) s = 0;
-    }
-    const auto t1 = Clock::now();
-    const double c1 = threadCpuNs();
-    g_sink = g_sink + acc;
-    return Span{c1 - c0, std::chrono::duration<double, std::nano>(t1 - t0).count()};
-  };
-  long calls = (long)ns;
-  for (;;) {
-    double t = run(calls).cpu;
-    if (t >= batch_ms * 1e6 / 8 || calls > (1L << 40)) {
-      calls = std::max<long>((long)ns, (long)(calls * (batch_ms * 1e6 / std::max(t, 1.0))));
-      calls = (calls + (long)ns - 1) / (long)ns * (long)ns;
-      break;
-    }
-    calls *= 2;
-  }
-  run(calls);
-  std::vector<double> cpu, wall;
-  for (int k = 0; k < batches; ++k) {
-    Span sp = run(calls);
-    cpu.push_back(sp.cpu / (double)calls);
-    wall.push_back(sp.wall / (double)calls);
-  }
-  return {median(cpu), *std::min_element(cpu.begin(), cpu.end()), *std::max_element(cpu.begin(), cpu.end()),
-          median(wall), *std::min_element(wall.begin(), wall.end()), calls, batches};
 }
 
 int envInt(const char* name, int dflt) {

@@ -91,7 +91,7 @@ build "$BUILD/export_model" "$HERE/export_model.cpp" "$CXX" -std=c++17 -O1 "${CO
 if [[ -n "$CORPUS" ]]; then
   # --- corpus mode (issue 16, item 2): own harness, the states elgen's side wrote ---------
   [[ -s "$CORPUS/list.txt" ]] || { log "no $CORPUS/list.txt: run bench/corpus/run.sh (or elgen-corpus-bench --states $CORPUS --states-only) first"; exit 1; }
-  build "$BUILD/$HARNESS" "$HERE/corpus.cpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/corpus.cpp" -o "$BUILD/$HARNESS" \
+  build "$BUILD/$HARNESS" "$HERE/corpus.cpp $HERE/timing.hpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/corpus.cpp" -o "$BUILD/$HARNESS" \
     -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
   mkdir -p "$BUILD/corpus-models"
   while read -r key urdf; do
@@ -128,7 +128,7 @@ EOF
 fi
 
 # The harness: header-only Pinocchio algorithms, compiled here with $FLAGS.
-build "$BUILD/$HARNESS" "$HERE/harness.cpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/$HARNESS" \
+build "$BUILD/$HARNESS" "$HERE/harness.cpp $HERE/timing.hpp" "$CXX" -std=c++17 -O3 "${MARCH[@]}" -DNDEBUG "${COMMON[@]}" "$HERE/harness.cpp" -o "$BUILD/$HARNESS" \
   -L"$PIN_LIB" -lboost_serialization -Wl,-rpath,"$PIN_LIB"
 
 mkdir -p "$BUILD/models"
