@@ -59,6 +59,30 @@ impl Default for EmitOptions {
     }
 }
 
+/// Emits the roots of one function body: its statements and the roots' values.
+type EmitBody<'a> = dyn Fn(&[crate::sym::Id], &[&str]) -> (TokenStream, Vec<TokenStream>) + 'a;
+
+/// The body of forward dynamics: M and C q̇ + G emitted together by `emit`, then the
+/// unrolled Cholesky solve of [`cholesky_solve_tokens`] (in `lanes` where given).
+fn forward_dynamics_tokens(
+    sd: &SymbolicDynamics,
+    emit: &EmitBody<'_>,
+    rt: &syn::Path,
+    lanes: Option<&TokenStream>,
+) -> TokenStream {
+    let n = sd.dof;
+    let mut roots = sd.mass_matrix.clone();
+    roots.extend(&sd.nonlinear_effects);
+    let (body, vals) = emit(&roots, &["q", "qd"]);
+    let zero: Vec<bool> = sd
+        .mass_matrix
+        .iter()
+        .map(|&id| sd.graph.as_const(id) == Some(0.0))
+        .collect();
+    let solve = cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], rt, lanes);
+    quote!({ #body #solve })
+}
+
 /// Straight-line `q̈ = M⁻¹ (τ − nle)`: an unrolled Cholesky factorization `M = L Lᵀ` that
 /// skips the entries of `L` known to be zero (from exact zeros of `M`, e.g. decoupled
 /// fingers), then the two triangular solves. `m` holds `M`'s entries row-major, `nle` the
@@ -407,16 +431,7 @@ pub fn dynamics_tokens_with(
             }
         })
     } else {
-        let mut roots = sd.mass_matrix.clone();
-        roots.extend(&sd.nonlinear_effects);
-        let (body, vals) = emit(&roots, &["q", "qd"]);
-        let zero: Vec<bool> = sd
-            .mass_matrix
-            .iter()
-            .map(|&id| sd.graph.as_const(id) == Some(0.0))
-            .collect();
-        let solve = cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], &rt, None);
-        quote!({ #body #solve })
+        forward_dynamics_tokens(sd, &emit, &rt, None)
     };
     stage("emit frame_pose");
     let frame_arms: Vec<TokenStream> = sd
@@ -571,19 +586,7 @@ fn batch_methods(
     };
     let tau = vectors(&sd.inverse_dynamics, &["q", "qd", "qdd"]);
     let nle = vectors(&sd.nonlinear_effects, &["q", "qd"]);
-    let fdyn = {
-        let mut roots = sd.mass_matrix.clone();
-        roots.extend(&sd.nonlinear_effects);
-        let (body, vals) = emit(&roots, &["q", "qd"]);
-        let zero: Vec<bool> = sd
-            .mass_matrix
-            .iter()
-            .map(|&id| sd.graph.as_const(id) == Some(0.0))
-            .collect();
-        let solve =
-            cholesky_solve_tokens(n, &vals[..n * n], &zero, &vals[n * n..], rt, Some(&lanes));
-        quote!({ #body #solve })
-    };
+    let fdyn = forward_dynamics_tokens(sd, &emit, rt, Some(&lanes));
     let rtt = quote!(#rt);
     let mut kernels = TokenStream::new();
     let mut methods = TokenStream::new();
