@@ -203,7 +203,11 @@ mod tests {
                 }
             }
         }
-        assert_eq!(traits.len(), 2, "Default and Dynamics: {traits:?}");
+        assert_eq!(
+            traits.len(),
+            3,
+            "Default, Dynamics and DynamicsBatch: {traits:?}"
+        );
     }
 
     /// The messages of all the errors for `attrs`.
