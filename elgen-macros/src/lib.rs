@@ -175,6 +175,16 @@ mod tests {
     }
 
     #[test]
+    fn batch_generates_the_simd_batched_functions() {
+        let attrs = quote!(coordinates = ["x"], T = "0.5*m*x_dot^2", V = "0.5*k*x^2");
+        let plain = derive(&spring(attrs.clone())).unwrap().to_string();
+        let batched = derive(&spring(quote!(#attrs, batch))).unwrap().to_string();
+        let simd = "const SIMD : bool = true";
+        assert!(!plain.contains(simd) && batched.contains(simd));
+        assert!(batched.contains("fn forward_dynamics_batch"));
+    }
+
+    #[test]
     fn trait_impls_on_the_struct_are_automatically_derived() {
         let input = spring(quote!(
             coordinates = ["x"],
