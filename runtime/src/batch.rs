@@ -648,14 +648,14 @@ mod tests {
             core::array::from_fn(|i| x(3 * j + i))
         }));
         let v = vectors::<6>(core::array::from_fn(x));
-        for k in 0..LANES {
+        for (k, (m, v)) in m.iter().zip(&v).enumerate() {
             for j in 0..3 {
                 for i in 0..3 {
-                    assert_eq!(m[k][(i, j)], (10 * (3 * j + i) + k) as f64);
+                    assert_eq!(m[(i, j)], (10 * (3 * j + i) + k) as f64);
                 }
             }
-            for i in 0..6 {
-                assert_eq!(v[k][i], (10 * i + k) as f64);
+            for (i, x) in v.iter().enumerate() {
+                assert_eq!(*x, (10 * i + k) as f64);
             }
         }
     }
