@@ -147,6 +147,15 @@ impl<'a> FnEmitter<'a> {
             .into_iter()
             .collect();
         let mut batched: BTreeSet<u32> = BTreeSet::new();
+        // `sin_i` / `cos_i` where live, `_` otherwise
+        let bind = |i: u32, f: fn(u32) -> Leaf| {
+            if live_leaves.contains(&f(i)) {
+                let x = leaf_ident(f(i));
+                quote!(#x)
+            } else {
+                quote!(_)
+            }
+        };
         // in lanes mode the same grouping, each angle's four states in the lanes of one
         // `sin_cos` (the polynomial of `sin_cos4`): lane k computes what the single-state
         // function computes at state k, bit for bit
@@ -157,22 +166,14 @@ impl<'a> FnEmitter<'a> {
             if group.len() == 1 && angles.len() > 1 {
                 continue;
             }
+            used_args.insert("q");
+            batched.extend(group.iter().copied());
             if let Some(l) = &self.lanes {
-                used_args.insert("q");
                 for &i in group {
-                    let name = |f: fn(u32) -> Leaf| {
-                        if live_leaves.contains(&f(i)) {
-                            let x = leaf_ident(f(i));
-                            quote!(#x)
-                        } else {
-                            quote!(_)
-                        }
-                    };
-                    let (s, c) = (name(Leaf::SinQ), name(Leaf::CosQ));
+                    let (s, c) = (bind(i, Leaf::SinQ), bind(i, Leaf::CosQ));
                     let iu = Literal::usize_unsuffixed(i as usize);
                     stmts.extend(quote!(let (#s, #c) = #l::gather(q, #iu).sin_cos();));
                 }
-                batched.extend(group.iter().copied());
                 continue;
             }
             let (lanes, func) = if group.len() <= 2 {
@@ -180,13 +181,9 @@ impl<'a> FnEmitter<'a> {
             } else {
                 (SIN_COS_LANES, quote!(sin_cos4))
             };
-            used_args.insert("q");
             let lane = |k: usize, f: fn(u32) -> Leaf| match group.get(k) {
-                Some(&i) if live_leaves.contains(&f(i)) => {
-                    let x = leaf_ident(f(i));
-                    quote!(#x)
-                }
-                _ => quote!(_),
+                Some(&i) => bind(i, f),
+                None => quote!(_),
             };
             let sins = (0..lanes).map(|k| lane(k, Leaf::SinQ));
             let coss = (0..lanes).map(|k| lane(k, Leaf::CosQ));
@@ -201,8 +198,16 @@ impl<'a> FnEmitter<'a> {
             stmts.extend(quote!(
                 let ([#(#sins),*], [#(#coss),*]) = #rt::math::#func([#(#args),*]);
             ));
-            batched.extend(group.iter().copied());
         }
+        // entry `i` of the argument `arg`: of each of the four states in lanes mode
+        let read = |arg: &str, i: u32| {
+            let arg = format_ident!("{}", arg);
+            let i = Literal::usize_unsuffixed(i as usize);
+            match &self.lanes {
+                Some(l) => quote!(#l::gather(#arg, #i)),
+                None => quote!(#arg[#i]),
+            }
+        };
         for &id in &live {
             match *self.graph.node(id) {
                 Node::Const(_) => {}
@@ -211,27 +216,18 @@ impl<'a> FnEmitter<'a> {
                     match l {
                         Leaf::Q(i) => {
                             used_args.insert("q");
-                            let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(match &self.lanes {
-                                Some(l) => quote!(let #name = #l::gather(q, #i);),
-                                None => quote!(let #name = q[#i];),
-                            });
+                            let x = read("q", i);
+                            stmts.extend(quote!(let #name = #x;));
                         }
                         Leaf::Qd(i) => {
                             used_args.insert("qd");
-                            let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(match &self.lanes {
-                                Some(l) => quote!(let #name = #l::gather(qd, #i);),
-                                None => quote!(let #name = qd[#i];),
-                            });
+                            let x = read("qd", i);
+                            stmts.extend(quote!(let #name = #x;));
                         }
                         Leaf::Qdd(i) => {
                             used_args.insert("qdd");
-                            let i = Literal::usize_unsuffixed(i as usize);
-                            stmts.extend(match &self.lanes {
-                                Some(l) => quote!(let #name = #l::gather(qdd, #i);),
-                                None => quote!(let #name = qdd[#i];),
-                            });
+                            let x = read("qdd", i);
+                            stmts.extend(quote!(let #name = #x;));
                         }
                         Leaf::Param(i) => {
                             let field = format_ident!("{}", self.inputs.params[i as usize]);
@@ -246,11 +242,7 @@ impl<'a> FnEmitter<'a> {
                             used_args.insert("q");
                             let both = live_leaves.contains(&Leaf::CosQ(i));
                             let s = leaf_ident(Leaf::SinQ(i));
-                            let iu = Literal::usize_unsuffixed(i as usize);
-                            let x = match &self.lanes {
-                                Some(l) => quote!(#l::gather(q, #iu)),
-                                None => quote!(q[#iu]),
-                            };
+                            let x = read("q", i);
                             if both {
                                 let c = leaf_ident(Leaf::CosQ(i));
                                 stmts.extend(match &self.lanes {
@@ -269,11 +261,8 @@ impl<'a> FnEmitter<'a> {
                             let both = live_leaves.contains(&Leaf::SinQ(i));
                             if !both {
                                 let c = leaf_ident(Leaf::CosQ(i));
-                                let iu = Literal::usize_unsuffixed(i as usize);
-                                stmts.extend(match &self.lanes {
-                                    Some(l) => quote!(let #c = #l::gather(q, #iu).cos();),
-                                    None => quote!(let #c = q[#iu].cos();),
-                                });
+                                let x = read("q", i);
+                                stmts.extend(quote!(let #c = #x.cos();));
                             }
                         }
                     }

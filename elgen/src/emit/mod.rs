@@ -114,23 +114,28 @@ fn cholesky_solve_tokens(
             }
         }
         let (ljj, ij) = (l(j, j), inv(j));
-        out.extend(match lanes {
-            Some(lanes) => quote! {
-                let #ljj = #d;
-                let positive = positive & #ljj.positive();
-                let #ljj = #ljj.sqrt();
-                let #ij = #lanes::splat(1.0) / #ljj;
-            },
-            None => quote! {
-                let #ljj = #d;
-                if !(#ljj > 0.0) {
-                    return ::core::result::Result::Err(#rt::DynamicsError::NotPositiveDefinite {
-                        q: q.iter().copied().collect(),
-                    });
-                }
-                let #ljj = #ljj.sqrt();
-                let #ij = 1.0 / #ljj;
-            },
+        // the pivot's check: into the lanes' mask, or an early return
+        let (check, one) = match lanes {
+            Some(lanes) => (
+                quote!(let positive = positive & #ljj.positive();),
+                quote!(#lanes::splat(1.0)),
+            ),
+            None => (
+                quote! {
+                    if !(#ljj > 0.0) {
+                        return ::core::result::Result::Err(#rt::DynamicsError::NotPositiveDefinite {
+                            q: q.iter().copied().collect(),
+                        });
+                    }
+                },
+                quote!(1.0),
+            ),
+        };
+        out.extend(quote! {
+            let #ljj = #d;
+            #check
+            let #ljj = #ljj.sqrt();
+            let #ij = #one / #ljj;
         });
         nonzero[j][j] = true;
         for i in j + 1..n {
