@@ -59,6 +59,30 @@ fn same_result<const N: usize>(
     }
 }
 
+/// The batched results at one state (`m`, `tau`, `nle`, and `fd` solved from `tau`)
+/// against the single-state calls, bit for bit.
+fn matches_single_state<const N: usize, D: DynamicsBatch<N>>(
+    model: &D,
+    at: &str,
+    (q, qd, qdd): (&Vector<N>, &Vector<N>, &Vector<N>),
+    m: &Matrix<N>,
+    tau: &Vector<N>,
+    nle: &Vector<N>,
+    fd: &Result<Vector<N>, DynamicsError>,
+) {
+    assert!(same_matrix(m, &model.mass_matrix(q)), "M: {at}");
+    assert!(
+        same_vector(tau, &model.inverse_dynamics(q, qd, qdd)),
+        "τ: {at}"
+    );
+    assert!(
+        same_vector(nle, &model.nonlinear_effects(q, qd)),
+        "C q̇ + G: {at}"
+    );
+    let single = model.forward_dynamics(q, qd, tau);
+    assert!(same_result(fd, &single), "q̈: {at}");
+}
+
 /// Four states: q uniform in [−π, π), q̇ and q̈ in [−2, 2).
 fn states<const N: usize>(rng: &mut Rng) -> [[Vector<N>; LANES]; 3] {
     [
@@ -81,13 +105,8 @@ fn bit_identical<const N: usize, D: DynamicsBatch<N>>(name: &str, model: &D, rou
             let qdd_back = model.forward_dynamics_batch(&q, &qd, &tau);
             for k in 0..LANES {
                 let at = format!("{name}, {mode:?}, batch {round}, lane {k}");
-                assert!(same_matrix(&m[k], &model.mass_matrix(&q[k])), "M: {at}");
-                let tau_k = model.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
-                assert!(same_vector(&tau[k], &tau_k), "τ: {at}");
-                let nle_k = model.nonlinear_effects(&q[k], &qd[k]);
-                assert!(same_vector(&nle[k], &nle_k), "C q̇ + G: {at}");
-                let fd_k = model.forward_dynamics(&q[k], &qd[k], &tau[k]);
-                assert!(same_result(&qdd_back[k], &fd_k), "q̈: {at}");
+                let state = (&q[k], &qd[k], &qdd[k]);
+                matches_single_state(model, &at, state, &m[k], &tau[k], &nle[k], &qdd_back[k]);
                 // and the batch solves what it was given: q̈ back to rounding
                 let back = qdd_back[k].as_ref().expect("M is positive definite");
                 let err = (back - qdd[k]).amax() / qdd[k].amax().max(1.0);
@@ -186,13 +205,8 @@ fn many_covers_any_length() {
             model.forward_dynamics_many(&q, &qd, &tau, &mut fd);
             for i in 0..len {
                 let at = format!("{mode:?}, len {len}, {i}");
-                assert!(same_matrix(&m[i], &model.mass_matrix(&q[i])), "{at}");
-                let tau_i = model.inverse_dynamics(&q[i], &qd[i], &qdd[i]);
-                assert!(same_vector(&tau[i], &tau_i), "{at}");
-                let nle_i = model.nonlinear_effects(&q[i], &qd[i]);
-                assert!(same_vector(&nle[i], &nle_i), "{at}");
-                let fd_i = model.forward_dynamics(&q[i], &qd[i], &tau[i]);
-                assert!(same_result(&fd[i], &fd_i), "{at}");
+                let state = (&q[i], &qd[i], &qdd[i]);
+                matches_single_state(&model, &at, state, &m[i], &tau[i], &nle[i], &fd[i]);
             }
         }
     });
