@@ -12,7 +12,7 @@ use super::spatial::{RigidInertia, V3};
 use super::Mat;
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::sym::{Leaf, Sym, SymContext};
+use crate::sym::{Id, Leaf, Sym, SymContext};
 
 /// Christoffel-consistent Coriolis matrix from the partial derivatives of `M`:
 /// `C_ij = Σ_k ½ (∂_k M_ij + ∂_j M_ik − ∂_i M_jk) q̇_k`, with `dm[k] = ∂M/∂q_k`.
@@ -47,27 +47,20 @@ pub fn christoffel<S: Scalar>(dm: &[Mat<S>], qd: &[S]) -> Mat<S> {
 /// ([`christoffel`]) keeps the textbook sum, so the tests compare two groupings.
 pub(crate) fn coriolis_from_mass_matrix(ctx: &SymContext, m: &Mat<Sym>, qd: &[Sym]) -> Mat<Sym> {
     let n = qd.len();
-    let dm: Vec<Mat<Sym>> = (0..n)
-        .map(|k| {
-            let mut d = Mat::zeros(n);
-            for i in 0..n {
-                for j in i..n {
-                    let e = m.get(i, j).diff(Leaf::Q(k as u32));
-                    d.set(i, j, e.clone());
-                    d.set(j, i, e);
-                }
-            }
-            d
-        })
-        .collect();
+    let dm = MassMatrixPartials::new(ctx, m);
     let half = Sym::from_f64(0.5);
     // P_ij = Σ_k ∂_j M_ik q̇_k = (∂M/∂q_j · q̇)_i: column j of P needs only ∂M/∂q_j
     let mut p = Mat::zeros(n);
-    for (j, dmj) in dm.iter().enumerate() {
+    for j in 0..n {
         for i in 0..n {
+            if !dm.row_depends(i, j) {
+                continue;
+            }
             let mut acc = Sym::zero();
             for (k, qdk) in qd.iter().enumerate() {
-                acc = acc + dmj.get(i, k).clone() * qdk.clone();
+                if let Some(d) = dm.get(j, i, k) {
+                    acc = acc + d.clone() * qdk.clone();
+                }
             }
             p.set(i, j, acc);
         }
@@ -77,18 +70,117 @@ pub(crate) fn coriolis_from_mass_matrix(ctx: &SymContext, m: &Mat<Sym>, qd: &[Sy
         for j in i..n {
             // Ṁ_ij = Σ_k ∂_k M_ij q̇_k
             let mut md = Sym::zero();
-            for (k, qdk) in qd.iter().enumerate() {
-                md = md + dm[k].get(i, j).clone() * qdk.clone();
+            for (k, d) in dm.of(i, j) {
+                md = md + d.clone() * qd[*k].clone();
             }
             let a = p.get(i, j).clone() - p.get(j, i).clone();
             c.set(i, j, half.clone() * (md.clone() + a.clone()));
             c.set(j, i, half.clone() * (md - a));
         }
     }
-    let textbook = christoffel(&dm, qd);
+    let textbook = dm.christoffel(qd);
     if op_total(ctx, &textbook) < op_total(ctx, &c) {
         textbook
     } else {
+        c
+    }
+}
+
+/// `∂M/∂q` of a symmetric symbolic `M`, kept only where it is not structurally zero:
+/// per entry `M_ij` (`i ≤ j`) the partials by the coordinates it depends on
+/// ([`crate::sym::Graph::coordinate_dependencies`]). Built in the order of a dense
+/// construction (coordinate-major, then row-major entries), skipping only derivatives
+/// that are zero without differentiating, so the graph grows exactly as it would
+/// densely; memory and time are O(entries + nonzero partials), where the dense form is
+/// O(n³) whatever `M` depends on (a constant `M` of 300 coordinates: 27 million zeros).
+struct MassMatrixPartials {
+    n: usize,
+    /// Per upper-triangle entry (row-major, `i ≤ j`): `(k, ∂M_ij/∂q_k)`, ascending `k`,
+    /// nonzero only.
+    entries: Vec<Vec<(usize, Sym)>>,
+    /// `row_depends[i * n + j]`: some `M_ik` depends on `q_j`.
+    row_depends: Vec<bool>,
+}
+
+impl MassMatrixPartials {
+    fn new(ctx: &SymContext, m: &Mat<Sym>) -> Self {
+        let n = m.n();
+        let upper: Vec<(usize, usize)> = (0..n).flat_map(|i| (i..n).map(move |j| (i, j))).collect();
+        let roots: Vec<Id> = upper
+            .iter()
+            .filter_map(|&(i, j)| m.get(i, j).node_id())
+            .collect();
+        let mut deps = ctx.graph().coordinate_dependencies(&roots).into_iter();
+        let mut by_coordinate: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (e, &(i, j)) in upper.iter().enumerate() {
+            if m.get(i, j).node_id().is_some() {
+                for k in deps.next().expect("one dependency list per root") {
+                    by_coordinate[k as usize].push(e);
+                }
+            }
+        }
+        let mut entries: Vec<Vec<(usize, Sym)>> = vec![Vec::new(); upper.len()];
+        let mut row_depends = vec![false; n * n];
+        for (k, es) in by_coordinate.iter().enumerate() {
+            for &e in es {
+                let (i, j) = upper[e];
+                let d = m.get(i, j).diff(Leaf::Q(k as u32));
+                if !d.is_zero() {
+                    entries[e].push((k, d));
+                    row_depends[i * n + k] = true;
+                    row_depends[j * n + k] = true;
+                }
+            }
+        }
+        MassMatrixPartials {
+            n,
+            entries,
+            row_depends,
+        }
+    }
+
+    /// The nonzero partials of `M_ij` (either triangle).
+    fn of(&self, i: usize, j: usize) -> &[(usize, Sym)] {
+        let (i, j) = (i.min(j), i.max(j));
+        &self.entries[i * self.n - i * i.saturating_sub(1) / 2 + (j - i)]
+    }
+
+    /// `∂M_ij/∂q_k` if it is not structurally zero.
+    fn get(&self, k: usize, i: usize, j: usize) -> Option<&Sym> {
+        let e = self.of(i, j);
+        e.binary_search_by_key(&k, |(c, _)| *c)
+            .ok()
+            .map(|p| &e[p].1)
+    }
+
+    fn row_depends(&self, i: usize, j: usize) -> bool {
+        self.row_depends[i * self.n + j]
+    }
+
+    /// [`christoffel`] over the nonzero partials: the same sums, term for term, with the
+    /// all-zero terms (which leave a sum unchanged) skipped.
+    fn christoffel(&self, qd: &[Sym]) -> Mat<Sym> {
+        let n = self.n;
+        let half = Sym::from_f64(0.5);
+        let zero = Sym::zero();
+        let mut c = Mat::zeros(n);
+        for i in 0..n {
+            for j in 0..n {
+                if self.of(i, j).is_empty() && !self.row_depends(i, j) && !self.row_depends(j, i) {
+                    continue;
+                }
+                let mut acc = Sym::zero();
+                for (k, qdk) in qd.iter().enumerate() {
+                    let (a, b, d) = (self.get(k, i, j), self.get(j, i, k), self.get(i, j, k));
+                    if a.is_none() && b.is_none() && d.is_none() {
+                        continue;
+                    }
+                    let [a, b, d] = [a, b, d].map(|x| x.unwrap_or(&zero).clone());
+                    acc = acc + (a + b - d) * qdk.clone();
+                }
+                c.set(i, j, half.clone() * acc);
+            }
+        }
         c
     }
 }

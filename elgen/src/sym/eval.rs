@@ -71,6 +71,52 @@ impl Graph {
         out
     }
 
+    /// For each of `roots`, the coordinates `k` (ascending) it depends on through
+    /// `Q(k)`, `SinQ(k)` or `CosQ(k)`: exactly those whose partial derivative
+    /// ([`Graph::diff`] by `Q(k)`) is not structurally zero. One pass over the live
+    /// nodes, a bit set of the coordinates per node: time and memory O(live nodes ×
+    /// coordinates / 64).
+    pub fn coordinate_dependencies(&self, roots: &[Id]) -> Vec<Vec<u32>> {
+        let live = self.live(roots);
+        let coordinate = |id: Id| match self.node(id) {
+            Node::Leaf(Leaf::Q(k) | Leaf::SinQ(k) | Leaf::CosQ(k)) => Some(*k as usize),
+            _ => None,
+        };
+        let words = live
+            .iter()
+            .filter_map(|&id| coordinate(id))
+            .max()
+            .map_or(0, |k| k / 64 + 1);
+        if words == 0 {
+            return vec![Vec::new(); roots.len()];
+        }
+        // live is sorted: its last id is the largest
+        let mut position = vec![0usize; live.last().map_or(0, |id| id.index() + 1)];
+        let mut bits = vec![0u64; live.len() * words];
+        for (p, &id) in live.iter().enumerate() {
+            position[id.index()] = p;
+            if let Some(k) = coordinate(id) {
+                bits[p * words + k / 64] |= 1 << (k % 64);
+            }
+            for c in self.node(id).children() {
+                let pc = position[c.index()];
+                for w in 0..words {
+                    bits[p * words + w] |= bits[pc * words + w];
+                }
+            }
+        }
+        roots
+            .iter()
+            .map(|r| {
+                let row = &bits[position[r.index()] * words..][..words];
+                (0..words * 64)
+                    .filter(|&k| row[k / 64] >> (k % 64) & 1 == 1)
+                    .map(|k| k as u32)
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Evaluate `roots` at `env`, visiting only the live subgraph. Follows IEEE
     /// semantics (NaN/inf propagate; no panic) except that a leaf index beyond its
     /// `env` slice panics.

@@ -433,3 +433,39 @@ fn cancellation() {
     let s = g.add(x, yi);
     assert_ne!(g.sub(s, yi), x);
 }
+
+#[test]
+fn coordinate_dependencies_are_the_nonzero_partials() {
+    let mut g = Graph::new();
+    let q70 = g.leaf(Leaf::Q(70));
+    let s2 = g.leaf(Leaf::SinQ(2));
+    let c5 = g.leaf(Leaf::CosQ(5));
+    let qd1 = g.leaf(Leaf::Qd(1));
+    let p = g.leaf(Leaf::Param(3));
+    let a = g.mul(s2, qd1);
+    let b = g.add(a, c5);
+    let e = g.sin(q70);
+    let f = g.mul(e, b);
+    let only_inputs = g.mul(qd1, p);
+    let roots = [a, b, f, only_inputs, q70];
+    let deps = g.coordinate_dependencies(&roots);
+    assert_eq!(
+        deps,
+        vec![vec![2], vec![2, 5], vec![2, 5, 70], vec![], vec![70]]
+    );
+    for (r, d) in roots.iter().zip(&deps) {
+        for k in 0..72u32 {
+            let partial = g.diff(*r, Leaf::Q(k));
+            assert_eq!(
+                g.as_const(partial) != Some(0.0),
+                d.contains(&k),
+                "root {r}, q{k}"
+            );
+        }
+    }
+    // no coordinate anywhere
+    assert_eq!(
+        g.coordinate_dependencies(&[only_inputs]),
+        vec![Vec::<u32>::new()]
+    );
+}
