@@ -41,7 +41,7 @@
 //! The other gains default to the paper's Table 1 (they act on the tracking errors, in
 //! units that do not depend on the model).
 
-use crate::derive::numeric::{cholesky_solve, Numeric};
+use crate::derive::numeric::{Cholesky, Numeric};
 use crate::derive::Mat;
 use crate::description::{Description, GainEntry};
 use crate::model::error::ModelError;
@@ -286,9 +286,9 @@ pub fn default_disturbance_bound(model: &Model, e: f64) -> Result<[f64; 3], Mode
                  can be derived (give b in [controller.nftsm])"
             ),
         };
-        let lmin = min_eigenvalue(&m).ok_or_else(not_pd)?;
-        let mg = cholesky_solve(&m, &g).ok_or_else(not_pd)?;
-        let mc = cholesky_solve(&m, &cv).ok_or_else(not_pd)?;
+        let chol = Cholesky::new(&m).ok_or_else(not_pd)?;
+        let lmin = min_eigenvalue(&m, &chol).ok_or_else(not_pd)?;
+        let (mg, mc) = (chol.solve(&g), chol.solve(&cv));
         b0 = b0.max(e * lmin * (norm(&mg) + 1.0));
         b2 = b2.max(e * lmin * norm(&mc));
     }
@@ -368,10 +368,11 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 /// An estimate of the smallest eigenvalue of the symmetric positive definite `m`, never
-/// below it: the Rayleigh quotient after inverse iteration (a hand-written loop of
-/// [`cholesky_solve`]s — a generation-time estimate, for which an eigenvalue library
-/// would be a dependency for a dozen lines). `None` if `m` is not positive definite.
-fn min_eigenvalue(m: &Mat<f64>) -> Option<f64> {
+/// below it: the Rayleigh quotient after inverse iteration with `m`'s Cholesky factor
+/// `chol` (at most 200 solves of O(n²) each; a full eigendecomposition, O(n³) with a
+/// larger constant, would give all `n` eigenvalues where one bound is needed). `None` if
+/// the estimate is not a positive number.
+fn min_eigenvalue(m: &Mat<f64>, chol: &Cholesky) -> Option<f64> {
     let n = m.n();
     let mut x: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
     let mut rayleigh = f64::INFINITY;
@@ -385,7 +386,7 @@ fn min_eigenvalue(m: &Mat<f64>) -> Option<f64> {
         if converged {
             break;
         }
-        x = cholesky_solve(m, &x)?;
+        x = chol.solve(&x);
     }
     (rayleigh.is_finite() && rayleigh > 0.0).then_some(rayleigh)
 }
@@ -408,9 +409,10 @@ mod tests {
         let m = mat(&[&[4.0, 1.0, 0.0], &[1.0, 3.0, 0.5], &[0.0, 0.5, 0.1]]);
         // det(M − λI) = −λ³ + 7.1 λ² − 11.45 λ + 0.1 (trace, principal minors, det)
         let p = |x: f64| -(x * x * x) + 7.1 * x * x - 11.45 * x + 0.1;
-        let l = min_eigenvalue(&m).unwrap();
+        let lmin = |m: &Mat<f64>| min_eigenvalue(m, &Cholesky::new(m)?);
+        let l = lmin(&m).unwrap();
         assert!(p(l).abs() < 1e-10, "{l}: p = {}", p(l));
         assert!(l > 0.0 && l < 0.01, "{l}");
-        assert_eq!(min_eigenvalue(&mat(&[&[1.0, 2.0], &[2.0, 1.0]])), None);
+        assert_eq!(lmin(&mat(&[&[1.0, 2.0], &[2.0, 1.0]])), None);
     }
 }

@@ -146,42 +146,64 @@ impl<'a> Numeric<'a> {
 
 /// Solve `A x = b` for a symmetric positive definite `A`; `None` if it is not.
 pub fn cholesky_solve(a: &Mat<f64>, b: &[f64]) -> Option<Vec<f64>> {
-    let n = a.n();
-    let mut l = vec![0.0; n * n];
-    for j in 0..n {
-        let mut d = *a.get(j, j);
-        for k in 0..j {
-            d -= l[j * n + k] * l[j * n + k];
-        }
-        // `!(d > 0)` on purpose: it also rejects NaN
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if !(d > 0.0) || !d.is_finite() {
-            return None;
-        }
-        let d = d.sqrt();
-        l[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = *a.get(i, j);
+    Some(Cholesky::new(a)?.solve(b))
+}
+
+/// The Cholesky factor `L` of a symmetric positive definite `A = L Lᵀ`, for solves with
+/// several right-hand sides (one O(n³) factorization, O(n²) per solve).
+pub struct Cholesky {
+    n: usize,
+    /// `L`, row-major; the strict upper triangle is zero.
+    l: Vec<f64>,
+}
+
+impl Cholesky {
+    /// The factor of `a` (its lower triangle is read); `None` if `a` is not positive
+    /// definite (a pivot not above zero, or not finite).
+    pub fn new(a: &Mat<f64>) -> Option<Self> {
+        let n = a.n();
+        let mut l = vec![0.0; n * n];
+        for j in 0..n {
+            let mut d = *a.get(j, j);
             for k in 0..j {
-                s -= l[i * n + k] * l[j * n + k];
+                d -= l[j * n + k] * l[j * n + k];
             }
-            l[i * n + j] = s / d;
+            // `!(d > 0)` on purpose: it also rejects NaN
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(d > 0.0) || !d.is_finite() {
+                return None;
+            }
+            let d = d.sqrt();
+            l[j * n + j] = d;
+            for i in j + 1..n {
+                let mut s = *a.get(i, j);
+                for k in 0..j {
+                    s -= l[i * n + k] * l[j * n + k];
+                }
+                l[i * n + j] = s / d;
+            }
         }
+        Some(Cholesky { n, l })
     }
-    let mut y = b.to_vec();
-    for i in 0..n {
-        for k in 0..i {
-            y[i] -= l[i * n + k] * y[k];
+
+    /// `x` with `A x = b`.
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let (n, l) = (self.n, &self.l);
+        let mut y = b.to_vec();
+        for i in 0..n {
+            for k in 0..i {
+                y[i] -= l[i * n + k] * y[k];
+            }
+            y[i] /= l[i * n + i];
         }
-        y[i] /= l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        for k in i + 1..n {
-            y[i] -= l[k * n + i] * y[k];
+        for i in (0..n).rev() {
+            for k in i + 1..n {
+                y[i] -= l[k * n + i] * y[k];
+            }
+            y[i] /= l[i * n + i];
         }
-        y[i] /= l[i * n + i];
+        y
     }
-    Some(y)
 }
 
 /// The first pivot `j` at which the Cholesky factorization of the symmetric `n × n`
