@@ -164,10 +164,8 @@ impl Cholesky {
         let n = a.n();
         let mut l = vec![0.0; n * n];
         for j in 0..n {
-            let mut d = *a.get(j, j);
-            for k in 0..j {
-                d -= l[j * n + k] * l[j * n + k];
-            }
+            let lj = &l[j * n..j * n + j];
+            let d = *a.get(j, j) - dot(lj, lj);
             // `!(d > 0)` on purpose: it also rejects NaN
             #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(d > 0.0) || !d.is_finite() {
@@ -176,34 +174,49 @@ impl Cholesky {
             let d = d.sqrt();
             l[j * n + j] = d;
             for i in j + 1..n {
-                let mut s = *a.get(i, j);
-                for k in 0..j {
-                    s -= l[i * n + k] * l[j * n + k];
-                }
+                let s = *a.get(i, j) - dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
                 l[i * n + j] = s / d;
             }
         }
         Some(Cholesky { n, l })
     }
 
-    /// `x` with `A x = b`.
+    /// `x` with `A x = b`: `L y = b` by rows, then `Lᵀ x = y` by columns of `Lᵀ` (rows
+    /// of `L`), both reading `L` contiguously.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         let (n, l) = (self.n, &self.l);
         let mut y = b.to_vec();
         for i in 0..n {
-            for k in 0..i {
-                y[i] -= l[i * n + k] * y[k];
-            }
-            y[i] /= l[i * n + i];
+            y[i] = (y[i] - dot(&l[i * n..i * n + i], &y[..i])) / l[i * n + i];
         }
         for i in (0..n).rev() {
-            for k in i + 1..n {
-                y[i] -= l[k * n + i] * y[k];
-            }
             y[i] /= l[i * n + i];
+            let yi = y[i];
+            for (yk, lik) in y[..i].iter_mut().zip(&l[i * n..i * n + i]) {
+                *yk -= lik * yi;
+            }
         }
         y
     }
+}
+
+/// `Σ a_k b_k` in four interleaved partial sums added in a fixed order (the same bits
+/// on every platform; the compiler keeps them in vector registers, which one running
+/// sum does not allow).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// The first pivot `j` at which the Cholesky factorization of the symmetric `n × n`
