@@ -1,6 +1,9 @@
 //! The `elgen` command line: generating a controller crate (which must build and run),
 //! `info`, `eval --json`, and its errors.
 
+#[path = "../benches/common/mod.rs"]
+#[allow(dead_code)]
+mod chains;
 mod common;
 use common::Succeeds;
 use common::{elgen, robots, scratch};
@@ -387,4 +390,68 @@ fn descriptions_of_lagrangians_are_accepted_wherever_a_urdf_is() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("URDF models only"));
+}
+
+/// The derivation budget (`ELGEN_MAX_GRAPH_NODES`): a model too large to derive stops
+/// with a message naming the budget and leaves no output; `elgen info` still describes a
+/// model that generates in the rolled form (which derives nothing), without operation
+/// counts, and generation in that form succeeds; a model in the unrolled form fails in
+/// `info` as in generation.
+#[test]
+fn derivation_budget_stops_cleanly() {
+    let dir = scratch("derivation_budget");
+    let big = dir.join("chain20.urdf");
+    std::fs::write(&big, chains::chain_urdf(20)).unwrap();
+    let small = dir.join("chain8.urdf");
+    std::fs::write(&small, chains::chain_urdf(8)).unwrap();
+    let budget = |cmd: &mut std::process::Command| {
+        cmd.env("ELGEN_MAX_GRAPH_NODES", "5000");
+    };
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+
+    let mut info = elgen();
+    info.arg("info").arg(&big);
+    budget(&mut info);
+    let out = text(&info.succeeds().stdout);
+    assert!(out.contains("form: rolled form (20 coordinates"), "{out}");
+    assert!(
+        out.contains("operation counts: not derived (model `chain` is too large"),
+        "{out}"
+    );
+    assert!(out.contains("ELGEN_MAX_GRAPH_NODES"), "{out}");
+
+    let unrolled_out = dir.join("unrolled");
+    let mut unrolled = elgen();
+    unrolled
+        .arg(&big)
+        .args(["--form", "unrolled", "--out"])
+        .arg(&unrolled_out);
+    budget(&mut unrolled);
+    let failed = unrolled.output().unwrap();
+    assert!(!failed.status.success());
+    let err = text(&failed.stderr);
+    assert!(
+        err.contains("is too large") && err.contains("ELGEN_MAX_GRAPH_NODES"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!unrolled_out.exists(), "no output left behind");
+
+    let rolled_out = dir.join("rolled");
+    let mut rolled = elgen();
+    rolled.arg(&big).arg("--out").arg(&rolled_out);
+    budget(&mut rolled);
+    rolled.succeeds();
+    assert!(rolled_out.join("src/dynamics.rs").is_file());
+
+    let mut small_info = elgen();
+    small_info.arg("info").arg(&small);
+    budget(&mut small_info);
+    let failed = small_info.output().unwrap();
+    assert!(!failed.status.success());
+    let err = text(&failed.stderr);
+    assert!(
+        err.contains("is too large") && err.contains("ELGEN_MAX_GRAPH_NODES"),
+        "{err}"
+    );
 }

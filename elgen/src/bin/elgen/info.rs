@@ -6,9 +6,16 @@ use super::*;
 /// Runs `elgen info` for the model of `args`.
 pub(crate) fn run(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Failure> {
     let (model, info, warnings) = args.load()?;
-    let sd = with_progress("deriving the dynamics", |stage| {
+    let rolled = elgen::emit::tree::Form::Auto.rolled_for(&model);
+    // a model too large to derive symbolically is still described when it generates in
+    // the rolled form, which does not derive it; its operation counts are then missing
+    let derived = match with_progress("deriving the dynamics", |stage| {
         elgen::derive::derive_all_with(&model, stage)
-    })?;
+    }) {
+        Ok(sd) => Ok(sd),
+        Err(e @ elgen::model::error::ModelError::TooLarge { .. }) if rolled => Err(e),
+        Err(e) => return Err(e.into()),
+    };
     say!(
         "model {}: {} coordinates, {} bodies, {} frames",
         one_line(&model.name),
@@ -93,7 +100,7 @@ pub(crate) fn run(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Fail
         "form: {}",
         elgen::emit::tree::form_note(&model, elgen::emit::tree::Form::Auto)
     );
-    if elgen::emit::tree::Form::Auto.rolled_for(&model) {
+    if rolled {
         say!("forward dynamics: M and C q̇ + G by the runtime, then its Cholesky solve");
     } else {
         say!(
@@ -107,10 +114,18 @@ pub(crate) fn run(args: &ModelArgs, regressor: RegressorArgs) -> Result<(), Fail
             say!("  {}", one_line(n));
         }
     }
-    say!("operation counts (add+sub, mul, div, trig, sqrt, other, neg; total = add+mul+div):");
-    for o in elgen::derive::symbolic::Output::ALL {
-        let c = sd.op_count(o);
-        say!("  {:<6} total {:>6}   {c}", o.short_name(), c.total());
+    match &derived {
+        Ok(sd) => {
+            say!("operation counts (add+sub, mul, div, trig, sqrt, other, neg; total = add+mul+div):");
+            for o in elgen::derive::symbolic::Output::ALL {
+                let c = sd.op_count(o);
+                say!("  {:<6} total {:>6}   {c}", o.short_name(), c.total());
+            }
+        }
+        Err(e) => say!(
+            "operation counts: not derived ({e}); the rolled form, which generation takes, \
+             needs no symbolic derivation"
+        ),
     }
     if regressor.regressor || regressor.friction {
         let sr = with_progress("deriving the regressor", |_| {
