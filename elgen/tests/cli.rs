@@ -455,3 +455,37 @@ fn derivation_budget_stops_cleanly() {
         "{err}"
     );
 }
+
+/// Above `UNROLL_MAX_DOF` coordinates a straight-line model solves its forward dynamics
+/// with the runtime's factorization, and generation says so.
+#[test]
+fn forward_dynamics_form_is_reported() {
+    let n = elgen::emit::UNROLL_MAX_DOF + 1;
+    let dir = scratch("forward_dynamics_form");
+    let coordinates: Vec<String> = (1..=n)
+        .map(|i| format!("  {{ name = \"x{i}\", lower = -1.0, upper = 1.0, effort = 10.0 }},"))
+        .collect();
+    let kinetic: Vec<String> = (1..=n).map(|i| format!("0.5*x{i}_dot^2")).collect();
+    let sum: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
+    let toml = format!(
+        "name = \"dense\"\ncoordinates = [\n{}\n]\n\n[[body]]\nname = \"mass\"\nmass = 1.0\n\
+         position = [\"{}\", \"0\", \"0\"]\n\n[lagrangian]\nT = \"{}\"\n",
+        coordinates.join("\n"),
+        sum.join(" + "),
+        kinetic.join(" + ")
+    );
+    let path = dir.join("dense.elgen.toml");
+    std::fs::write(&path, toml).unwrap();
+    let out = elgen()
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("crate"))
+        .succeeds();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("elgen: forward dynamics: `elgen_runtime::math::cholesky_solve`"),
+        "{err}"
+    );
+    let code = std::fs::read_to_string(dir.join("crate/src/dynamics.rs")).unwrap();
+    assert!(code.contains("math::cholesky_solve"));
+}

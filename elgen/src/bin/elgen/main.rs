@@ -551,6 +551,12 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
         tell!("elgen: warning: {w}");
     }
     tell!("elgen: {}", g.form_note);
+    if !g.rolled && g.model.dof() > elgen::emit::UNROLL_MAX_DOF {
+        tell!(
+            "elgen: forward dynamics: {}",
+            elgen::emit::forward_dynamics_form(g.model.dof())
+        );
+    }
     for n in &g.model.notes {
         tell!("elgen: note: {}", one_line(n));
     }
@@ -589,7 +595,9 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
         Some(d) => d.torque_limits(&g.model)?,
         None => None,
     };
-    let nftsm = elgen::gains::nftsm_settings(&g.model, g.description.as_ref())?;
+    let nftsm = with_progress("deriving the controller's default gains", |_| {
+        elgen::gains::nftsm_settings(&g.model, g.description.as_ref())
+    })?;
     let dynamics = with_progress("formatting the generated code", |_| g.code());
     let files = controller_crate_files(&CrateSpec {
         model: &g.model,
