@@ -242,7 +242,8 @@ const CASADI: [(&str, &str, usize, f64); 8] = [
 ];
 
 /// `--loop MODEL FUNCTION CALLS`: call one generated function in a loop (for `perf stat`
-/// or `valgrind --tool=callgrind`).
+/// or `valgrind --tool=callgrind`); prints the loop's wall-clock ns per call on stderr
+/// (`bench/dispatch_ab.sh` compares builds with it).
 fn run_loop<const N: usize, const P: usize, D: Dynamics<N> + Regressor<N, P>>(
     name: &str,
     gen: D,
@@ -253,6 +254,7 @@ fn run_loop<const N: usize, const P: usize, D: Dynamics<N> + Regressor<N, P>>(
     let st = common::states::<N>(&common::model(name), seed);
     let gen = black_box(gen);
     let mut y = [[0.0; P]; N];
+    let start = std::time::Instant::now();
     for i in 0..calls {
         let s = black_box(&st[i % common::STATES]);
         match func {
@@ -276,6 +278,10 @@ fn run_loop<const N: usize, const P: usize, D: Dynamics<N> + Regressor<N, P>>(
             _ => panic!("unknown function {func}"),
         }
     }
+    eprintln!(
+        "{:.2} ns per call",
+        start.elapsed().as_secs_f64() * 1e9 / calls.max(1) as f64
+    );
 }
 
 fn main() {
