@@ -9,7 +9,7 @@
 #
 #   bench/dispatch_ab.sh [ROUNDS] [MODEL:FUNCTION ...]
 #
-# Builds into target/ and $NATIVE_TARGET_DIR (default target-native/ in the repository).
+# Builds into target/ and $NATIVE_TARGET_DIR (default target/native/).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 rounds=${1:-7}
@@ -23,7 +23,7 @@ if [[ ${#cases[@]} -eq 0 ]]; then
     done
   done
 fi
-native_dir=${NATIVE_TARGET_DIR:-$root/target-native}
+native_dir=${NATIVE_TARGET_DIR:-$root/target/native}
 cd "$root"
 cargo build -q --release -p elgen-robots --example bench_table
 RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$native_dir" \

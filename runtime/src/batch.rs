@@ -301,18 +301,23 @@ impl F64x4 {
         }
     }
 
-    /// Sine and cosine of each lane by the polynomial of [`crate::math::sin_cos4`] (what
-    /// the single-state functions use for angles they group in lanes).
+    /// Sine and cosine of each lane by the polynomial of [`crate::math::sin_cos4_with`]
+    /// with the arithmetic `A` (what the single-state functions use for angles they group
+    /// in lanes).
     #[inline(always)]
-    pub fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = crate::math::sin_cos4(self.to_array());
+    pub fn sin_cos<A: Arith>(self) -> (Self, Self) {
+        let (s, c) = crate::math::sin_cos4_with::<A>(self.to_array());
         (Self::new(s), Self::new(c))
     }
 
-    /// Sine and cosine of each lane by [`crate::math::sin_cos`] (what the single-state
-    /// functions use for a lone angle).
+    /// Sine and cosine of each lane by [`crate::math::sin_cos_with`] with the arithmetic
+    /// `A` (what the single-state functions use for a lone angle): per lane `libm` for
+    /// [`Portable`], the fused polynomial in lanes for [`crate::isa::Fused`].
     #[inline(always)]
-    pub fn sin_cos_each(self) -> (Self, Self) {
+    pub fn sin_cos_each<A: Arith>(self) -> (Self, Self) {
+        if A::FUSED {
+            return self.sin_cos::<A>();
+        }
         let [(s0, c0), (s1, c1), (s2, c2), (s3, c3)] = self.to_array().map(crate::math::sin_cos);
         (Self::new([s0, s1, s2, s3]), Self::new([c0, c1, c2, c3]))
     }
@@ -623,15 +628,25 @@ mod tests {
             assert_eq!(fused[k], x[k].mul_add(y[k], z[k]));
             assert_eq!(portable[k], crate::math::fma(x[k], y[k], z[k]));
         }
-        let (s, co) = a.sin_cos();
+        let (s, co) = a.sin_cos::<Portable>();
         assert_eq!(
             (s.to_array(), co.to_array()),
             crate::math::sin_cos4(a.to_array())
         );
-        let (s, co) = a.sin_cos_each();
+        let (s, co) = a.sin_cos::<crate::isa::Fused>();
+        assert_eq!(
+            (s.to_array(), co.to_array()),
+            crate::math::sin_cos4_with::<crate::isa::Fused>(a.to_array())
+        );
+        let (s, co) = a.sin_cos_each::<Portable>();
+        let (sf, cf) = a.sin_cos_each::<crate::isa::Fused>();
         for k in 0..LANES {
             let x = a.to_array()[k];
             assert_eq!((s.to_array()[k], co.to_array()[k]), crate::math::sin_cos(x));
+            assert_eq!(
+                (sf.to_array()[k], cf.to_array()[k]),
+                crate::math::sin_cos_with::<crate::isa::Fused>(x)
+            );
             assert_eq!(a.sin().to_array()[k], x.sin());
             assert_eq!(a.cos().to_array()[k], x.cos());
             assert_eq!(a.sqrt().to_array()[k].to_bits(), x.sqrt().to_bits());

@@ -3,6 +3,7 @@
 //! routines (the smallest eigenvalue of a mass matrix, for `‖M0⁻¹‖₂`).
 
 use crate::dynamics::{Matrix, Vector};
+use crate::isa::{Arith, Portable};
 
 /// `(sin x, cos x)` with one shared argument reduction (musl's `sincos`, through the
 /// `libm` crate): correctly rounded to within 1 ulp, and about 1.5× faster than
@@ -113,6 +114,54 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     (s.to_array(), c.to_array())
 }
 
+/// [`sin_cos4`] computed with the arithmetic `A` of a generated function
+/// ([`crate::isa`]): with [`Portable`] exactly [`sin_cos4`]; with
+/// [`crate::isa::Fused`] the polynomial of [`sin_cos_lanes`] with fused multiply-adds
+/// (one rounding each; the same one-ulp bound, tested), which the AVX2 + FMA variant of a
+/// generated function runs as FMA instructions. The polynomials are the start of a
+/// generated function's critical path (every product of a sine or cosine waits for
+/// them), and a fused step is one instruction's latency where a product and a sum are
+/// two.
+///
+/// ```
+/// use elgen_runtime::isa::Portable;
+/// let x = [0.5, -2.0, 3.0, 1e300];
+/// assert_eq!(elgen_runtime::math::sin_cos4_with::<Portable>(x), elgen_runtime::math::sin_cos4(x));
+/// ```
+#[inline(always)]
+pub fn sin_cos4_with<A: Arith>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    if A::FUSED {
+        sin_cos_lanes_with::<A, 4>(x)
+    } else {
+        sin_cos4(x)
+    }
+}
+
+/// [`sin_cos`] computed with the arithmetic `A` (as [`sin_cos4_with`]): with
+/// [`Portable`] exactly [`sin_cos`] (`libm`); with [`crate::isa::Fused`] the fused
+/// polynomial of [`sin_cos_lanes_with`] in one lane, inlined into the AVX2 + FMA variant
+/// (a call of `libm`, compiled for the x86-64 baseline, costs that variant twice what it
+/// costs a build for the CPU, and the values live across it are spilled).
+#[inline(always)]
+pub fn sin_cos_with<A: Arith>(x: f64) -> (f64, f64) {
+    if A::FUSED {
+        let ([s], [c]) = sin_cos_lanes_with::<A, 1>([x]);
+        (s, c)
+    } else {
+        sin_cos(x)
+    }
+}
+
+/// [`sin_cos2`] computed with the arithmetic `A` (as [`sin_cos4_with`]).
+#[inline(always)]
+pub fn sin_cos2_with<A: Arith>(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    if A::FUSED {
+        sin_cos_lanes_with::<A, 2>(x)
+    } else {
+        sin_cos2(x)
+    }
+}
+
 /// The algorithm of `wide`'s `sin_cos` in plain `f64`/`u64` arithmetic per lane, for
 /// builds without AVX (where LLVM vectorizes it with SSE2; `wide` would emulate its
 /// vector rounding and 64-bit comparisons there): `x·2/π` is rounded by adding 1.5·2⁵²,
@@ -128,9 +177,18 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 /// ```
 // the constants with the digits they are published with (Cephes, via Agner Fog's vector
 // class library and `wide`); they round to the same `f64`s as their shortest forms
-#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    sin_cos_lanes_with::<Portable, N>(x)
+}
+
+/// [`sin_cos_lanes`] with the products-plus-sums of its reduction and polynomials as
+/// `A::fma` ([`crate::isa::Arith`]): [`Portable`] gives [`sin_cos_lanes`],
+/// [`crate::isa::Fused`] one rounding per step.
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let fma = A::fma;
     if !x.iter().all(|v| v.abs() < SIN_COS4_LIMIT) {
         return sin_cos_each(x);
     }
@@ -763,9 +821,9 @@ mod tests {
         }
     }
 
-    /// Both lane implementations (tested whether or not this build uses them) agree with
-    /// `f64::sin`/`f64::cos` to one ulp (absolute), and `sin_cos4` is the one this build
-    /// selects: a dense grid over ±3 400 rad (every joint angle and far beyond), random
+    /// Both lane implementations (tested whether or not this build uses them) and the
+    /// fused polynomial of `sin_cos4_with::<Fused>` agree with `f64::sin`/`f64::cos` to
+    /// one ulp (absolute), and `sin_cos4` is the one this build selects: a dense grid over ±3 400 rad (every joint angle and far beyond), random
     /// angles up to 10⁷, and the lanes that fall back (beyond the limit, ±∞, NaN) in every
     /// lane position.
     #[test]
@@ -782,7 +840,14 @@ mod tests {
                 super::sin_cos4(xs).0.map(f64::to_bits),
                 chosen.0.map(f64::to_bits)
             );
-            for (s, c) in [wide, ours] {
+            let fused = super::sin_cos_lanes_with::<crate::isa::Fused, 4>(xs);
+            assert_eq!(
+                super::sin_cos4_with::<crate::isa::Fused>(xs)
+                    .1
+                    .map(f64::to_bits),
+                fused.1.map(f64::to_bits)
+            );
+            for (s, c) in [wide, ours, fused] {
                 assert_within_an_ulp(xs, s, c);
             }
         };
@@ -823,9 +888,19 @@ mod tests {
         let check = |xs: [f64; 2]| {
             let wide = super::sin_cos2_lanes(xs);
             let ours = super::sin_cos_lanes(xs);
-            for (s, c) in [wide, ours, super::sin_cos2(xs)] {
+            let fused = super::sin_cos2_with::<crate::isa::Fused>(xs);
+            for (s, c) in [wide, ours, super::sin_cos2(xs), fused] {
                 assert_within_an_ulp(xs, s, c);
             }
+            // lane by lane the same polynomial (a group with a lane beyond the limit
+            // falls back as a whole)
+            let one = xs.map(super::sin_cos_with::<crate::isa::Fused>);
+            let in_range = xs.iter().all(|x| x.abs() < super::SIN_COS4_LIMIT);
+            assert!(
+                !in_range
+                    || ((one.map(|v| v.0.to_bits()), one.map(|v| v.1.to_bits()))
+                        == (fused.0.map(f64::to_bits), fused.1.map(f64::to_bits)))
+            );
         };
         for i in (-2_000_000..=2_000_000).step_by(2) {
             check([i as f64 * 1.7e-3, (i + 1) as f64 * 1.7e-3]);

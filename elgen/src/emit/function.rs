@@ -172,14 +172,16 @@ impl<'a> FnEmitter<'a> {
                 for &i in group {
                     let (s, c) = (bind(i, Leaf::SinQ), bind(i, Leaf::CosQ));
                     let iu = Literal::usize_unsuffixed(i as usize);
-                    stmts.extend(quote!(let (#s, #c) = #l::gather(q, #iu).sin_cos();));
+                    let arith = self.arith.as_ref().expect("lanes need an arithmetic");
+                    stmts.extend(quote!(let (#s, #c) = #l::gather(q, #iu).sin_cos::<#arith>();));
                 }
                 continue;
             }
-            let (lanes, func) = if group.len() <= 2 {
-                (2, quote!(sin_cos2))
-            } else {
-                (SIN_COS_LANES, quote!(sin_cos4))
+            let (lanes, func) = match (group.len() <= 2, &self.arith) {
+                (true, None) => (2, quote!(sin_cos2)),
+                (false, None) => (SIN_COS_LANES, quote!(sin_cos4)),
+                (true, Some(a)) => (2, quote!(sin_cos2_with::<#a>)),
+                (false, Some(a)) => (SIN_COS_LANES, quote!(sin_cos4_with::<#a>)),
             };
             let lane = |k: usize, f: fn(u32) -> Leaf| match group.get(k) {
                 Some(&i) => bind(i, f),
@@ -245,11 +247,14 @@ impl<'a> FnEmitter<'a> {
                             let x = read("q", i);
                             if both {
                                 let c = leaf_ident(Leaf::CosQ(i));
-                                stmts.extend(match &self.lanes {
-                                    Some(_) => quote!(let (#s, #c) = #x.sin_cos_each();),
-                                    None => {
-                                        let rt = &self.inputs.runtime;
-                                        quote!(let (#s, #c) = #rt::math::sin_cos(#x);)
+                                let rt = &self.inputs.runtime;
+                                stmts.extend(match (&self.lanes, &self.arith) {
+                                    (Some(_), Some(a)) => {
+                                        quote!(let (#s, #c) = #x.sin_cos_each::<#a>();)
+                                    }
+                                    (_, None) => quote!(let (#s, #c) = #rt::math::sin_cos(#x);),
+                                    (None, Some(a)) => {
+                                        quote!(let (#s, #c) = #rt::math::sin_cos_with::<#a>(#x);)
                                     }
                                 });
                             } else {
