@@ -33,7 +33,8 @@ pub const SIN_COS4_LIMIT: f64 = 1e6;
 /// vector rounding and integer comparisons, so the same algorithm is written here in plain
 /// `f64`/`u64` lane arithmetic ([`sin_cos_lanes`]), which LLVM vectorizes with SSE2.
 ///
-/// Generated dynamics call it for groups of three or four joint angles (four angles:
+/// Generated dynamics call it (through [`sin_cos4_with`]) for groups of three or four
+/// joint angles (four angles:
 /// 27 ns against 44 ns for four [`sin_cos`] with `target-cpu=native`; with default flags
 /// the generated functions 3–32 % faster than with [`sin_cos`] calls, docs/performance.md).
 ///

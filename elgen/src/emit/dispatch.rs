@@ -17,6 +17,9 @@ use super::DynamicsBodies;
 /// AVX2 + FMA code saves about 0.04 ns per operation (Panda9 `mass_matrix`, 614
 /// operations, 146 → 120 ns) and more on the sines and cosines, which it computes four to
 /// a vector register (Panda7 `G`, 90 operations and 12 sines and cosines, 45 → 34 ns).
+/// Re-measured with the fused variant's inlined sines and cosines (Zen 3,
+/// `bench/dispatch_ab.sh`): the two-link arm's functions dispatched run as fast as their
+/// portable variants, no faster (τ 25.2 against 24.5 ns, `terms` 23.8 against 26.0).
 pub const DISPATCH_MIN_COST: usize = 100;
 
 /// What a sine or cosine counts for in [`cost`], in operations.
