@@ -312,7 +312,7 @@ impl F64x4 {
 
     /// Sine and cosine of each lane by [`crate::math::sin_cos_with`] with the arithmetic
     /// `A` (what the single-state functions use for a lone angle): per lane `libm` for
-    /// [`Portable`], the fused polynomial in lanes for [`crate::isa::Fused`].
+    /// [`crate::isa::Portable`], the fused polynomial in lanes for [`crate::isa::Fused`].
     #[inline(always)]
     pub fn sin_cos_each<A: Arith>(self) -> (Self, Self) {
         if A::FUSED {
