@@ -287,8 +287,8 @@ pub fn default_disturbance_bound(model: &Model, e: f64) -> Result<[f64; 3], Mode
                  can be derived (give b in [controller.nftsm])"
             ),
         };
-        let chol = SpdFactor::new(&m).ok_or_else(not_pd)?;
-        let lmin = chol.min_eigenvalue().ok_or_else(not_pd)?;
+        let chol = Cholesky::new(&m).ok_or_else(not_pd)?;
+        let lmin = min_eigenvalue(&chol).ok_or_else(not_pd)?;
         let (mg, mc) = (chol.solve(&g), chol.solve(&cv));
         b0 = b0.max(e * lmin * (norm(&mg) + 1.0));
         b2 = b2.max(e * lmin * norm(&mc));
@@ -368,75 +368,55 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Most Lanczos steps of [`SpdFactor::min_eigenvalue`].
+/// Most Lanczos steps of [`min_eigenvalue`].
 const LANCZOS_STEPS: usize = 40;
 
-/// A symmetric positive definite `M` and its Cholesky factor.
-struct SpdFactor {
-    n: usize,
-    chol: Cholesky,
-}
-
-impl SpdFactor {
-    /// `None` if `m` is not positive definite (or not finite).
-    fn new(m: &Mat<f64>) -> Option<Self> {
-        Some(SpdFactor {
-            n: m.n(),
-            chol: Cholesky::new(m)?,
-        })
-    }
-
-    /// `x` with `M x = b`.
-    fn solve(&self, b: &[f64]) -> Vec<f64> {
-        self.chol.solve(b)
-    }
-
-    /// An estimate of the smallest eigenvalue of `M`, never below it: `1/θ` for the
-    /// largest Ritz value `θ` of `M⁻¹` after at most [`LANCZOS_STEPS`] Lanczos steps
-    /// with full reorthogonalization (`θ ≤ λ_max(M⁻¹) = 1/λ_min(M)`), stopped when `θ`
-    /// changes by less than 1e-12 of itself or the Krylov space is invariant (exact then,
-    /// to rounding: always by step `n`). The Lanczos method converges to the extreme
-    /// eigenvalue far faster than inverse iteration when the smallest eigenvalues are
-    /// close together (long chains). `None` if the estimate is not a positive number.
-    fn min_eigenvalue(&self) -> Option<f64> {
-        let n = self.n;
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
-        let l = norm(&v);
-        v.iter_mut().for_each(|x| *x /= l);
-        let (mut basis, mut alpha, mut beta) = (Vec::new(), Vec::new(), Vec::new());
-        let mut theta = 0.0f64;
-        for _ in 0..LANCZOS_STEPS.min(n) {
-            let mut w = self.solve(&v);
-            alpha.push(dot(&w, &v));
-            basis.push(v);
-            // full reorthogonalization, twice (Gram–Schmidt "twice is enough")
-            for _ in 0..2 {
-                for u in &basis {
-                    let c = dot(&w, u);
-                    w.iter_mut().zip(u).for_each(|(x, y)| *x -= c * y);
-                }
+/// An estimate of the smallest eigenvalue of `M`, given its Cholesky factor `chol`, never
+/// below it: `1/θ` for the
+/// largest Ritz value `θ` of `M⁻¹` after at most [`LANCZOS_STEPS`] Lanczos steps
+/// with full reorthogonalization (`θ ≤ λ_max(M⁻¹) = 1/λ_min(M)`), stopped when `θ`
+/// changes by less than 1e-12 of itself or the Krylov space is invariant (exact then,
+/// to rounding: always by step `n`). The Lanczos method converges to the extreme
+/// eigenvalue far faster than inverse iteration when the smallest eigenvalues are
+/// close together (long chains). `None` if the estimate is not a positive number.
+fn min_eigenvalue(chol: &Cholesky) -> Option<f64> {
+    let n = chol.n();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
+    let l = norm(&v);
+    v.iter_mut().for_each(|x| *x /= l);
+    let (mut basis, mut alpha, mut beta) = (Vec::new(), Vec::new(), Vec::new());
+    let mut theta = 0.0f64;
+    for _ in 0..LANCZOS_STEPS.min(n) {
+        let mut w = chol.solve(&v);
+        alpha.push(dot(&w, &v));
+        basis.push(v);
+        // full reorthogonalization, twice (Gram–Schmidt "twice is enough")
+        for _ in 0..2 {
+            for u in &basis {
+                let c = dot(&w, u);
+                w.iter_mut().zip(u).for_each(|(x, y)| *x -= c * y);
             }
-            let k = alpha.len();
-            let t = faer::Mat::<f64>::from_fn(k, k, |i, j| match i.abs_diff(j) {
-                0 => alpha[i],
-                1 => beta[i.min(j)],
-                _ => 0.0,
-            });
-            let ritz = t.self_adjoint_eigenvalues(faer::Side::Lower).ok()?;
-            let largest = *ritz.last()?;
-            let converged = (largest - theta).abs() <= 1e-12 * largest.abs();
-            theta = largest;
-            let b = norm(&w);
-            if converged || b <= 1e-13 * theta.abs() {
-                break;
-            }
-            beta.push(b);
-            v = w.iter().map(|x| x / b).collect();
         }
-        let lmin = 1.0 / theta;
-        (lmin.is_finite() && lmin > 0.0).then_some(lmin)
+        let k = alpha.len();
+        let t = faer::Mat::<f64>::from_fn(k, k, |i, j| match i.abs_diff(j) {
+            0 => alpha[i],
+            1 => beta[i.min(j)],
+            _ => 0.0,
+        });
+        let ritz = t.self_adjoint_eigenvalues(faer::Side::Lower).ok()?;
+        let largest = *ritz.last()?;
+        let converged = (largest - theta).abs() <= 1e-12 * largest.abs();
+        theta = largest;
+        let b = norm(&w);
+        if converged || b <= 1e-13 * theta.abs() {
+            break;
+        }
+        beta.push(b);
+        v = w.iter().map(|x| x / b).collect();
     }
+    let lmin = 1.0 / theta;
+    (lmin.is_finite() && lmin > 0.0).then_some(lmin)
 }
 
 #[cfg(test)]
@@ -457,7 +437,7 @@ mod tests {
         let m = mat(&[&[4.0, 1.0, 0.0], &[1.0, 3.0, 0.5], &[0.0, 0.5, 0.1]]);
         // det(M − λI) = −λ³ + 7.1 λ² − 11.45 λ + 0.1 (trace, principal minors, det)
         let p = |x: f64| -(x * x * x) + 7.1 * x * x - 11.45 * x + 0.1;
-        let lmin = |m: &Mat<f64>| SpdFactor::new(m)?.min_eigenvalue();
+        let lmin = |m: &Mat<f64>| min_eigenvalue(&Cholesky::new(m)?);
         let l = lmin(&m).unwrap();
         assert!(p(l).abs() < 1e-10, "{l}: p = {}", p(l));
         assert!(l > 0.0 && l < 0.01, "{l}");

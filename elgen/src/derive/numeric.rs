@@ -181,6 +181,11 @@ impl Cholesky {
         Some(Cholesky { n, l })
     }
 
+    /// The dimension `n` of `A`.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
     /// `x` with `A x = b`: `L y = b` by rows, then `Lᵀ x = y` by columns of `Lᵀ` (rows
     /// of `L`), both reading `L` contiguously.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
