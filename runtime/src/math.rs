@@ -119,10 +119,11 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 /// ([`crate::isa`]): with [`Portable`] exactly [`sin_cos4`]; with
 /// [`crate::isa::Fused`] the polynomial of [`sin_cos_lanes`] with fused multiply-adds
 /// (one rounding each; the same one-ulp bound, tested), which the AVX2 + FMA variant of a
-/// generated function runs as FMA instructions. The polynomials are the start of a
-/// generated function's critical path (every product of a sine or cosine waits for
-/// them), and a fused step is one instruction's latency where a product and a sum are
-/// two.
+/// generated function runs as FMA instructions. The fused variant computes all its sines
+/// and cosines by this one polynomial, so a lone angle ([`sin_cos_with`]) and the lanes
+/// of a batched function agree with it bit for bit (measured: the fused polynomial alone
+/// did not change the UR5's `C`; not calling `libm` for its lone angle did,
+/// docs/performance.md).
 ///
 /// ```
 /// use elgen_runtime::isa::Portable;
