@@ -16,7 +16,7 @@
 //! **Registers.** On x86-64 an [`F64x4`] is two SSE2 registers (`__m128d`) in a build
 //! with the default target features and one AVX register (`__m256d`) in a build that
 //! targets AVX (`-C target-cpu=native` on such a machine); elsewhere four `f64`. The
-//! operations are `core::arch` intrinsics through `safe_arch` (already under `wide`),
+//! operations are `core::arch` intrinsics through `safe_arch`,
 //! whose safe wrappers exist exactly where the build enables the intrinsic's target
 //! feature. Plain `[f64; 4]` lanes are not enough on x86-64: LLVM's
 //! superword vectorizer does not find them in functions of thousands of operations whose
@@ -25,6 +25,12 @@
 //! registers even inside the AVX2 + FMA variant of [`crate::isa::dispatch`]: that would
 //! take AVX intrinsics in code compiled without AVX, which Rust allows only as `unsafe`
 //! calls guarded by the CPU check, in every generated expression.
+//!
+//! **Constants.** A batched function reads its constants from a table of [`Splats`]
+//! (one entry per use) that the compiler cannot see through: an AVX2 instruction then
+//! takes the constant as its memory operand, where a known constant would first be
+//! broadcast into a register (AVX2 has no broadcast operands; measured on the UR5 and
+//! the Panda: 5–10 % fewer instructions per call, docs/performance.md).
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -302,24 +308,27 @@ impl F64x4 {
     }
 
     /// Sine and cosine of each lane by the polynomial of [`crate::math::sin_cos4_with`]
-    /// with the arithmetic `A` (what the single-state functions use for angles they group
-    /// in lanes).
+    /// with the arithmetic `A`, which the single-state functions use for every angle.
     #[inline(always)]
     pub fn sin_cos<A: Arith>(self) -> (Self, Self) {
-        let (s, c) = crate::math::sin_cos4_with::<A>(self.to_array());
-        (Self::new(s), Self::new(c))
-    }
-
-    /// Sine and cosine of each lane by [`crate::math::sin_cos_with`] with the arithmetic
-    /// `A` (what the single-state functions use for a lone angle): per lane `libm` for
-    /// [`crate::isa::Portable`], the fused polynomial in lanes for [`crate::isa::Fused`].
-    #[inline(always)]
-    pub fn sin_cos_each<A: Arith>(self) -> (Self, Self) {
-        if A::FUSED {
-            return self.sin_cos::<A>();
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "fma"
+        ))]
+        {
+            let (s, c) = crate::math::sin_cos4_avx2(self.0);
+            (F64x4(s), F64x4(c))
         }
-        let [(s0, c0), (s1, c1), (s2, c2), (s3, c3)] = self.to_array().map(crate::math::sin_cos);
-        (Self::new([s0, s1, s2, s3]), Self::new([c0, c1, c2, c3]))
+        #[cfg(not(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "fma"
+        )))]
+        {
+            let (s, c) = crate::math::sin_cos_lanes_with::<A, LANES>(self.to_array());
+            (Self::new(s), Self::new(c))
+        }
     }
 
     /// `f64::sin` of each lane.
@@ -368,6 +377,45 @@ impl F64x4 {
     #[inline(always)]
     pub fn positive(self) -> u8 {
         repr::positive(self.0)
+    }
+}
+
+/// The constants of a batched function, each splat over the [`LANES`] and aligned for a
+/// vector load. Generated code reads them through [`Splats::opaque`], so the compiler
+/// does not know their values and loads each where an instruction uses it, as a memory
+/// operand; a known constant would be broadcast into a register first (AVX2 has no
+/// broadcast operands), one more instruction per use.
+#[repr(C, align(32))]
+pub struct Splats<const K: usize>([[f64; LANES]; K]);
+
+impl<const K: usize> Splats<K> {
+    /// The table of `c`, each splat.
+    pub const fn new(c: [f64; K]) -> Self {
+        let mut t = [[0.0; LANES]; K];
+        let mut i = 0;
+        while i < K {
+            t[i] = [c[i]; LANES];
+            i += 1;
+        }
+        Splats(t)
+    }
+
+    /// The table behind [`core::hint::black_box`].
+    #[inline(always)]
+    pub fn opaque(&self) -> &Self {
+        core::hint::black_box(self)
+    }
+
+    /// Constant `i` in every lane.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> F64x4 {
+        F64x4::new(self.0[i])
+    }
+
+    /// Constant `i` in every lane, as an array.
+    #[inline(always)]
+    pub(crate) fn lanes(&self, i: usize) -> &[f64; LANES] {
+        &self.0[i]
     }
 }
 
@@ -638,11 +686,14 @@ mod tests {
             (s.to_array(), co.to_array()),
             crate::math::sin_cos4_with::<crate::isa::Fused>(a.to_array())
         );
-        let (s, co) = a.sin_cos_each::<Portable>();
-        let (sf, cf) = a.sin_cos_each::<crate::isa::Fused>();
+        let (s, co) = a.sin_cos::<Portable>();
+        let (sf, cf) = a.sin_cos::<crate::isa::Fused>();
         for k in 0..LANES {
             let x = a.to_array()[k];
-            assert_eq!((s.to_array()[k], co.to_array()[k]), crate::math::sin_cos(x));
+            assert_eq!(
+                (s.to_array()[k], co.to_array()[k]),
+                crate::math::sin_cos_with::<Portable>(x)
+            );
             assert_eq!(
                 (sf.to_array()[k], cf.to_array()[k]),
                 crate::math::sin_cos_with::<crate::isa::Fused>(x)

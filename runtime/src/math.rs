@@ -2,13 +2,15 @@
 //! once in SIMD lanes; fused multiply-add) and the runtime's small dense eigenvalue
 //! routines (the smallest eigenvalue of a mass matrix, for `‖M0⁻¹‖₂`).
 
+use crate::batch::{Splats, LANES};
 use crate::dynamics::{Matrix, Vector};
 use crate::isa::{Arith, Portable};
 
 /// `(sin x, cos x)` with one shared argument reduction (musl's `sincos`, through the
 /// `libm` crate): correctly rounded to within 1 ulp, and about 1.5× faster than
-/// `f64::sin_cos`, which evaluates the two functions separately. Generated dynamics call
-/// it once per joint angle.
+/// `f64::sin_cos`, which evaluates the two functions separately. The lanes of
+/// [`sin_cos_lanes`] fall back to it beyond [`SIN_COS4_LIMIT`]; the rolled form calls it
+/// per joint.
 ///
 /// ```
 /// let (s, c) = elgen_runtime::math::sin_cos(0.5);
@@ -19,24 +21,19 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     libm::sincos(x)
 }
 
-/// Largest |x| that [`sin_cos4`] reduces in SIMD lanes; beyond it (and for non-finite
+/// Largest |x| that [`sin_cos_lanes`] reduces in its lanes; beyond it (and for non-finite
 /// lanes) it falls back to [`sin_cos`]. The vector reduction is tested to 1 ulp absolute up
 /// to 10⁷; no joint angle comes near.
 pub const SIN_COS4_LIMIT: f64 = 1e6;
 
-/// Sines and cosines of four angles at once, in SIMD lanes: a three-part Cody–Waite
-/// reduction by π/2 and minimax polynomials (after Agner Fog's vector class library), within
-/// one ulp (absolute) of `f64::sin`/`f64::cos` for |x| < [`SIN_COS4_LIMIT`]; lanes beyond
-/// it or not finite are computed by [`sin_cos`]. When the build targets AVX
-/// (`-C target-cpu=native` on such a machine, or `-C target-feature=+avx`) the lanes are
-/// `wide::f64x4::sin_cos`; without (Rust's default for x86-64, SSE2) `wide` emulates the
-/// vector rounding and integer comparisons, so the same algorithm is written here in plain
-/// `f64`/`u64` lane arithmetic ([`sin_cos_lanes`]), which LLVM vectorizes with SSE2.
+/// Sines and cosines of four angles at once, in SIMD lanes: [`sin_cos_lanes`] (a
+/// three-part Cody–Waite reduction by π/2 and minimax polynomials, within one ulp,
+/// absolute, of `f64::sin`/`f64::cos`), which LLVM vectorizes with the build's registers.
 ///
 /// Generated dynamics call it (through [`sin_cos4_with`]) for groups of three or four
-/// joint angles (four angles:
-/// 27 ns against 44 ns for four [`sin_cos`] with `target-cpu=native`; with default flags
-/// the generated functions 3–32 % faster than with [`sin_cos`] calls, docs/performance.md).
+/// joint angles (four angles: 27 ns against 44 ns for four [`sin_cos`] with
+/// `target-cpu=native`; with default flags the generated functions 3–32 % faster than
+/// with [`sin_cos`] calls, docs/performance.md).
 ///
 /// ```
 /// let ([s0, s1, s2, s3], [c0, c1, c2, c3]) = elgen_runtime::math::sin_cos4([0.5, -2.0, 3.0, 1e300]);
@@ -46,28 +43,7 @@ pub const SIN_COS4_LIMIT: f64 = 1e6;
 /// ```
 #[inline(always)]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    #[cfg(target_feature = "avx")]
-    {
-        sin_cos4_lanes(x)
-    }
-    #[cfg(not(target_feature = "avx"))]
-    {
-        sin_cos_lanes(x)
-    }
-}
-
-/// The `wide` lanes of [`sin_cos4`] (compiled, and tested, whatever the target features).
-#[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
-#[inline(always)]
-fn sin_cos4_lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    use wide::{f64x4, CmpLt};
-    let v = f64x4::new(x);
-    // `!(|x| < LIMIT)` also catches NaN
-    if !v.abs().cmp_lt(f64x4::splat(SIN_COS4_LIMIT)).all() {
-        return sin_cos_each(x);
-    }
-    let (s, c) = v.sin_cos();
-    (s.to_array(), c.to_array())
+    sin_cos4_with::<Portable>(x)
 }
 
 /// One [`sin_cos`] call per angle: the fallback of the lanes for arguments they do not
@@ -82,8 +58,7 @@ fn sin_cos_each<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     (s, c)
 }
 
-/// [`sin_cos4`] for two angles (`wide::f64x2` lanes with AVX, [`sin_cos_lanes`]
-/// otherwise).
+/// [`sin_cos4`] for two angles.
 ///
 /// ```
 /// let ([s0, s1], [c0, c1]) = elgen_runtime::math::sin_cos2([0.5, f64::NAN]);
@@ -92,38 +67,19 @@ fn sin_cos_each<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 /// ```
 #[inline(always)]
 pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    #[cfg(target_feature = "avx")]
-    {
-        sin_cos2_lanes(x)
-    }
-    #[cfg(not(target_feature = "avx"))]
-    {
-        sin_cos_lanes(x)
-    }
-}
-
-/// The `wide` lanes of [`sin_cos2`] (compiled, and tested, whatever the target features).
-#[cfg_attr(not(any(test, target_feature = "avx")), allow(dead_code))]
-#[inline(always)]
-fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    use wide::{f64x2, CmpLt};
-    let v = f64x2::new(x);
-    if !v.abs().cmp_lt(f64x2::splat(SIN_COS4_LIMIT)).all() {
-        return sin_cos_each(x);
-    }
-    let (s, c) = v.sin_cos();
-    (s.to_array(), c.to_array())
+    sin_cos2_with::<Portable>(x)
 }
 
 /// [`sin_cos4`] computed with the arithmetic `A` of a generated function
-/// ([`crate::isa`]): with [`Portable`] exactly [`sin_cos4`]; with
-/// [`crate::isa::Fused`] the polynomial of [`sin_cos_lanes`] with fused multiply-adds
-/// (one rounding each; the same one-ulp bound, tested), which the AVX2 + FMA variant of a
-/// generated function runs as FMA instructions. The fused variant computes all its sines
-/// and cosines by this one polynomial, so a lone angle ([`sin_cos_with`]) and the lanes
-/// of a batched function agree with it bit for bit (measured: the fused polynomial alone
-/// did not change the UR5's `C`; not calling `libm` for its lone angle did,
-/// docs/performance.md).
+/// ([`crate::isa`]): [`sin_cos_lanes_with`], so with [`Portable`] exactly [`sin_cos4`],
+/// with [`crate::isa::Fused`] one rounding per step of the reduction and the polynomials
+/// (the same one-ulp bound, tested), which the AVX2 + FMA variant of a generated function
+/// runs as FMA instructions. Every sine and cosine of a generated straight-line function
+/// is this one polynomial — groups of four or two, a lone angle ([`sin_cos_with`]), the
+/// lanes of a batched function — so a batched function's lane agrees with the
+/// single-state call bit for bit (measured: not calling `libm` for a lone angle made the
+/// UR5's `C` faster in the fused variant, and the batched functions faster in every
+/// build, docs/performance.md).
 ///
 /// ```
 /// use elgen_runtime::isa::Portable;
@@ -132,44 +88,112 @@ fn sin_cos2_lanes(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 /// ```
 #[inline(always)]
 pub fn sin_cos4_with<A: Arith>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    if A::FUSED {
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    ))]
+    {
+        use safe_arch::m256d;
+        let (s, c) = sin_cos4_avx2(m256d::from_array(x));
+        (s.to_array(), c.to_array())
+    }
+    #[cfg(not(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    )))]
+    {
         sin_cos_lanes_with::<A, 4>(x)
-    } else {
-        sin_cos4(x)
     }
 }
 
-/// [`sin_cos`] computed with the arithmetic `A` (as [`sin_cos4_with`]): with
-/// [`Portable`] exactly [`sin_cos`] (`libm`); with [`crate::isa::Fused`] the fused
-/// polynomial of [`sin_cos_lanes_with`] in one lane, inlined into the AVX2 + FMA variant
-/// (a call of `libm`, compiled for the x86-64 baseline, costs that variant twice what it
+/// [`sin_cos4_with`] for one angle: the polynomial in one lane, inlined (a call of
+/// `libm`, compiled for the x86-64 baseline, costs the AVX2 + FMA variant twice what it
 /// costs a build for the CPU, and the values live across it are spilled).
 #[inline(always)]
 pub fn sin_cos_with<A: Arith>(x: f64) -> (f64, f64) {
-    if A::FUSED {
-        let ([s], [c]) = sin_cos_lanes_with::<A, 1>([x]);
-        (s, c)
-    } else {
-        sin_cos(x)
-    }
+    let ([s], [c]) = sin_cos_lanes_with::<A, 1>([x]);
+    (s, c)
 }
 
-/// [`sin_cos2`] computed with the arithmetic `A` (as [`sin_cos4_with`]).
+/// [`sin_cos4_with`] for two angles (in a build for AVX2 and FMA the four lanes with each
+/// angle twice).
 #[inline(always)]
 pub fn sin_cos2_with<A: Arith>(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    if A::FUSED {
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    ))]
+    {
+        let ([s0, s1, _, _], [c0, c1, _, _]) = sin_cos4_with::<A>([x[0], x[1], x[0], x[1]]);
+        ([s0, s1], [c0, c1])
+    }
+    #[cfg(not(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    )))]
+    {
         sin_cos_lanes_with::<A, 2>(x)
-    } else {
-        sin_cos2(x)
     }
 }
 
-/// The algorithm of `wide`'s `sin_cos` in plain `f64`/`u64` arithmetic per lane, for
-/// builds without AVX (where LLVM vectorizes it with SSE2; `wide` would emulate its
-/// vector rounding and 64-bit comparisons there): `x·2/π` is rounded by adding 1.5·2⁵²,
+// The constants of the sine and cosine lanes, with the digits they are published with
+// (Cephes, via Agner Fog's vector class library); they round to the same `f64`s as their
+// shortest forms.
+const MAGIC: f64 = 6755399441055744.0; // 1.5 · 2⁵²: x + MAGIC rounds x to an integer
+const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
+#[allow(clippy::excessive_precision)]
+const DP1: f64 = 7.853981554508209228515625E-1 * 2.0;
+#[allow(clippy::excessive_precision)]
+const DP2: f64 = 7.94662735614792836714E-9 * 2.0;
+#[allow(clippy::excessive_precision)]
+const DP3: f64 = 3.06161699786838294307E-17 * 2.0;
+#[allow(clippy::excessive_precision)]
+const SIN: [f64; 6] = [
+    -1.66666666666666307295E-1,
+    8.33333333332211858878E-3,
+    -1.98412698295895385996E-4,
+    2.75573136213857245213E-6,
+    -2.50507477628578072866E-8,
+    1.58962301576546568060E-10,
+];
+#[allow(clippy::excessive_precision)]
+const COS: [f64; 6] = [
+    4.16666666666665929218E-2,
+    -1.38888888888730564116E-3,
+    2.48015872888517045348E-5,
+    -2.75573141792967388112E-7,
+    2.08757008419747316778E-9,
+    -1.13585365213876817300E-11,
+];
+const SIGN: u64 = 1 << 63;
+const HEAD: [f64; 7] = [TWO_OVER_PI, MAGIC, DP1, DP2, DP3, -0.5, 1.0];
+// positions in the table: the head's entries, then SIN, then COS
+const I_TWO_OVER_PI: usize = 0;
+const I_MAGIC: usize = 1;
+const I_DP1: usize = 2;
+const I_DP2: usize = 3;
+const I_DP3: usize = 4;
+const I_HALF: usize = 5;
+const I_ONE: usize = 6;
+const I_SIN: usize = 7;
+const I_COS: usize = 13;
+
+/// The constants of [`sin_cos_lanes_with`] splat over four lanes, read through
+/// [`Splats::opaque`]: LLVM then takes each as the memory operand of its instruction
+/// instead of broadcasting it into a register first (AVX2 has no broadcast operands).
+static SIN_COS_TABLE: Splats<19> = Splats::new(concat_constants(HEAD, SIN, COS));
+
+/// Sines and cosines in `N` lanes, in plain `f64`/`u64` arithmetic per lane that LLVM
+/// vectorizes (the algorithm of Cephes' `sin`/`cos` after Agner Fog's vector class
+/// library, without its vector integer conversions): `x·2/π` is rounded by adding 1.5·2⁵²,
 /// whose low mantissa bits are then the quadrant; the swap of sine and cosine and the
-/// signs are bit masks, so there is no branch but the range check. Same accuracy as
-/// [`sin_cos4`]; lanes with |x| ≥ [`SIN_COS4_LIMIT`] or not finite go to [`sin_cos`].
+/// signs are bit masks, so there is no branch but the range check. Within one ulp
+/// (absolute) of `f64::sin`/`f64::cos`; a group with a lane of |x| ≥ [`SIN_COS4_LIMIT`]
+/// or not finite goes to [`sin_cos`] lane by lane.
 ///
 /// ```
 /// let ([s0, s1, s2], [c0, c1, c2]) = elgen_runtime::math::sin_cos_lanes([0.5, -2.0, 7e6]);
@@ -177,8 +201,6 @@ pub fn sin_cos2_with<A: Arith>(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 ///     assert!((s - x.sin()).abs() <= f64::EPSILON && (c - x.cos()).abs() <= f64::EPSILON);
 /// }
 /// ```
-// the constants with the digits they are published with (Cephes, via Agner Fog's vector
-// class library and `wide`); they round to the same `f64`s as their shortest forms
 #[inline(always)]
 pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     sin_cos_lanes_with::<Portable, N>(x)
@@ -187,52 +209,31 @@ pub fn sin_cos_lanes<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 /// [`sin_cos_lanes`] with the products-plus-sums of its reduction and polynomials as
 /// `A::fma` ([`crate::isa::Arith`]): [`Portable`] gives [`sin_cos_lanes`],
 /// [`crate::isa::Fused`] one rounding per step.
-#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     let fma = A::fma;
-    if !x.iter().all(|v| v.abs() < SIN_COS4_LIMIT) {
+    if !x.iter().fold(true, |ok, v| ok & (v.abs() < SIN_COS4_LIMIT)) {
         return sin_cos_each(x);
     }
-    const MAGIC: f64 = 6755399441055744.0; // 1.5 · 2⁵²: x + MAGIC rounds x to an integer
-    const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
-    const DP1: f64 = 7.853981554508209228515625E-1 * 2.0;
-    const DP2: f64 = 7.94662735614792836714E-9 * 2.0;
-    const DP3: f64 = 3.06161699786838294307E-17 * 2.0;
-    const SIN: [f64; 6] = [
-        -1.66666666666666307295E-1,
-        8.33333333332211858878E-3,
-        -1.98412698295895385996E-4,
-        2.75573136213857245213E-6,
-        -2.50507477628578072866E-8,
-        1.58962301576546568060E-10,
-    ];
-    const COS: [f64; 6] = [
-        4.16666666666665929218E-2,
-        -1.38888888888730564116E-3,
-        2.48015872888517045348E-5,
-        -2.75573141792967388112E-7,
-        2.08757008419747316778E-9,
-        -1.13585365213876817300E-11,
-    ];
-    const SIGN: u64 = 1 << 63;
+    let t = SIN_COS_TABLE.opaque();
     let (mut s, mut c) = ([0.0; N], [0.0; N]);
     for i in 0..N {
+        let k = |j: usize| t.lanes(j)[i % LANES];
         let xa = x[i].abs();
-        let ym = fma(xa, TWO_OVER_PI, MAGIC);
+        let ym = fma(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
         let q = ym.to_bits();
-        let y = ym - MAGIC;
-        let r = fma(-y, DP3, fma(-y, DP2, fma(-y, DP1, xa)));
+        let y = ym - k(I_MAGIC);
+        let r = fma(-y, k(I_DP3), fma(-y, k(I_DP2), fma(-y, k(I_DP1), xa)));
         let r2 = r * r;
-        let horner = |p: &[f64; 6]| {
-            let mut acc = p[5];
-            for k in (0..5).rev() {
-                acc = fma(acc, r2, p[k]);
+        let horner = |at: usize| {
+            let mut acc = k(at + 5);
+            for m in (0..5).rev() {
+                acc = fma(acc, r2, k(at + m));
             }
             acc
         };
-        let ps = fma(r * r2, horner(&SIN), r);
-        let pc = fma(r2 * r2, horner(&COS), fma(-0.5, r2, 1.0));
+        let ps = fma(r * r2, horner(I_SIN), r);
+        let pc = fma(r2 * r2, horner(I_COS), fma(k(I_HALF), r2, k(I_ONE)));
         let swap = 0u64.wrapping_sub(q & 1);
         let (psb, pcb) = (ps.to_bits(), pc.to_bits());
         let sin1 = (pcb & swap) | (psb & !swap);
@@ -243,6 +244,83 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
         c[i] = f64::from_bits(cos1 ^ sign_cos);
     }
     (s, c)
+}
+
+/// [`sin_cos_lanes_with`] in four lanes of an AVX2 register, written with the vector
+/// operations themselves, for builds that target AVX2 and FMA (where both arithmetics
+/// are the FMA instruction): the same IEEE operations in the same order, so the same bits
+/// as the plain lanes. The plain lanes are not enough there: where a generated function
+/// leaves some of the sines or cosines of a group unused, LLVM's vectorizer splits the
+/// group into a pair and single lanes (the Panda's `M` 7 % slower than with four lanes).
+/// The quadrant's bits, moved into the sign bit by a shift, drive the blends and the
+/// signs.
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+))]
+#[inline(always)]
+pub(crate) fn sin_cos4_avx2(v: safe_arch::m256d) -> (safe_arch::m256d, safe_arch::m256d) {
+    use safe_arch::*;
+    let sign = set_splat_m256d(-0.0);
+    let xa = bitandnot_m256d(sign, v);
+    // `!(|x| < LIMIT)` also catches NaN
+    let ok = cmp_op_mask_m256d::<{ cmp_op!(LessThanOrdered) }>(xa, set_splat_m256d(SIN_COS4_LIMIT));
+    if move_mask_m256d(ok) != 0b1111 {
+        let (s, c) = sin_cos_each(v.to_array());
+        return (m256d::from_array(s), m256d::from_array(c));
+    }
+    let t = SIN_COS_TABLE.opaque();
+    let k = |j: usize| load_unaligned_m256d(t.lanes(j));
+    let ym = fused_mul_add_m256d(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
+    let y = sub_m256d(ym, k(I_MAGIC));
+    let r = fused_mul_neg_add_m256d(y, k(I_DP1), xa);
+    let r = fused_mul_neg_add_m256d(y, k(I_DP2), r);
+    let r = fused_mul_neg_add_m256d(y, k(I_DP3), r);
+    let r2 = mul_m256d(r, r);
+    let horner = |at: usize| {
+        let mut acc = k(at + 5);
+        for m in (0..5).rev() {
+            acc = fused_mul_add_m256d(acc, r2, k(at + m));
+        }
+        acc
+    };
+    let ps = fused_mul_add_m256d(mul_m256d(r, r2), horner(I_SIN), r);
+    let pc = fused_mul_add_m256d(
+        mul_m256d(r2, r2),
+        horner(I_COS),
+        fused_mul_add_m256d(k(I_HALF), r2, k(I_ONE)),
+    );
+    let q = cast_to_m256i_from_m256d(ym);
+    let bits = |i: m256i| cast_to_m256d_from_m256i(i);
+    // the quadrant's bit 0 in the sign bit: sine and cosine swapped
+    let odd = bits(shl_imm_u64_m256i::<63>(q));
+    let (sin1, cos1) = (
+        blend_varying_m256d(ps, pc, odd),
+        blend_varying_m256d(pc, ps, odd),
+    );
+    // bit 1 of the quadrant (of the quadrant + 1 for the cosine) in the sign bit
+    let sign_sin = bitand_m256d(bitxor_m256d(bits(shl_imm_u64_m256i::<62>(q)), v), sign);
+    let q1 = add_i64_m256i(q, set_splat_i64_m256i(1));
+    let sign_cos = bitand_m256d(bits(shl_imm_u64_m256i::<62>(q1)), sign);
+    (bitxor_m256d(sin1, sign_sin), bitxor_m256d(cos1, sign_cos))
+}
+
+/// `[head, sin, cos]` as one array (for the constant table of [`sin_cos_lanes_with`]).
+const fn concat_constants(head: [f64; 7], sin: [f64; 6], cos: [f64; 6]) -> [f64; 19] {
+    let mut t = [0.0; 19];
+    let mut j = 0;
+    while j < 19 {
+        t[j] = if j < 7 {
+            head[j]
+        } else if j < 13 {
+            sin[j - 7]
+        } else {
+            cos[j - 13]
+        };
+        j += 1;
+    }
+    t
 }
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
@@ -748,6 +826,7 @@ mod tests {
         min_eigenvalue_lower_bound, min_eigenvalue_spd, MinEigenWarmStart, MIN_EIG_RTOL,
     };
     use crate::dynamics::{Matrix, Vector};
+    use crate::isa::Portable;
 
     /// `cholesky_factor` and `cholesky_solve_factor` give nalgebra's bits (sizes on both
     /// sides of its eight-way dot product), and refuse what nalgebra refuses.
@@ -823,34 +902,31 @@ mod tests {
         }
     }
 
-    /// Both lane implementations (tested whether or not this build uses them) and the
-    /// fused polynomial of `sin_cos4_with::<Fused>` agree with `f64::sin`/`f64::cos` to
-    /// one ulp (absolute), and `sin_cos4` is the one this build selects: a dense grid over ±3 400 rad (every joint angle and far beyond), random
-    /// angles up to 10⁷, and the lanes that fall back (beyond the limit, ±∞, NaN) in every
-    /// lane position.
+    /// The lanes of `sin_cos4` (portable arithmetic) and of `sin_cos4_with::<Fused>` agree
+    /// with `f64::sin`/`f64::cos` to one ulp (absolute), and a lone angle or a pair by the
+    /// same arithmetic is the same polynomial bit for bit: a dense grid over ±3 400 rad
+    /// (every joint angle and far beyond), random angles up to 10⁷, and the lanes that
+    /// fall back (beyond the limit, ±∞, NaN) in every lane position.
     #[test]
     fn sin_cos4_agrees_with_std_to_an_ulp() {
+        let bits = |v: ([f64; 4], [f64; 4])| (v.0.map(f64::to_bits), v.1.map(f64::to_bits));
         let check = |xs: [f64; 4]| {
-            let wide = super::sin_cos4_lanes(xs);
-            let ours = super::sin_cos_lanes(xs);
-            let chosen = if cfg!(target_feature = "avx") {
-                wide
-            } else {
-                ours
-            };
+            let ours = super::sin_cos4(xs);
+            assert_eq!(bits(ours), bits(super::sin_cos_lanes(xs)));
+            let fused = super::sin_cos4_with::<crate::isa::Fused>(xs);
             assert_eq!(
-                super::sin_cos4(xs).0.map(f64::to_bits),
-                chosen.0.map(f64::to_bits)
+                bits(fused),
+                bits(super::sin_cos_lanes_with::<crate::isa::Fused, 4>(xs))
             );
-            let fused = super::sin_cos_lanes_with::<crate::isa::Fused, 4>(xs);
-            assert_eq!(
-                super::sin_cos4_with::<crate::isa::Fused>(xs)
-                    .1
-                    .map(f64::to_bits),
-                fused.1.map(f64::to_bits)
-            );
-            for (s, c) in [wide, ours, fused] {
+            for (s, c) in [ours, fused] {
                 assert_within_an_ulp(xs, s, c);
+            }
+            // a group with a lane beyond the limit falls back as a whole
+            if xs.iter().all(|x| x.abs() < super::SIN_COS4_LIMIT) {
+                let one = xs.map(super::sin_cos_with::<Portable>);
+                assert_eq!(bits(ours), bits((one.map(|v| v.0), one.map(|v| v.1))));
+                let one = xs.map(super::sin_cos_with::<crate::isa::Fused>);
+                assert_eq!(bits(fused), bits((one.map(|v| v.0), one.map(|v| v.1))));
             }
         };
         for i in (-2_000_000..=2_000_000).step_by(4) {
@@ -884,14 +960,12 @@ mod tests {
         }
     }
 
-    /// The same for the two-lane `sin_cos2` (its lanes and the function itself).
+    /// The same for the two-lane `sin_cos2`.
     #[test]
     fn sin_cos2_agrees_with_std_to_an_ulp() {
         let check = |xs: [f64; 2]| {
-            let wide = super::sin_cos2_lanes(xs);
-            let ours = super::sin_cos_lanes(xs);
             let fused = super::sin_cos2_with::<crate::isa::Fused>(xs);
-            for (s, c) in [wide, ours, super::sin_cos2(xs), fused] {
+            for (s, c) in [super::sin_cos2(xs), fused] {
                 assert_within_an_ulp(xs, s, c);
             }
             // lane by lane the same polynomial (a group with a lane beyond the limit

@@ -2,6 +2,7 @@
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
+use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// Most `let`s in one block of generated code (see [`FnEmitter::chunked`]).
@@ -56,6 +57,12 @@ pub struct FnEmitter<'a> {
     /// The lane type (`elgen_runtime::batch::F64x4`) when every value holds four states'
     /// values ([`Self::with_lanes`]).
     lanes: Option<TokenStream>,
+    /// In lanes mode, the nonzero constants, one entry per use in the order of the uses:
+    /// each is read from the function's table (`elgen_runtime::batch::Splats`) as the
+    /// memory operand of its instruction. One entry per distinct value instead measured
+    /// no faster: the compiler keeps a value loaded once in a register across its uses,
+    /// and spills it.
+    splats: RefCell<Vec<f64>>,
 }
 
 impl<'a> FnEmitter<'a> {
@@ -67,6 +74,7 @@ impl<'a> FnEmitter<'a> {
             params_base: quote!(self),
             arith: None,
             lanes: None,
+            splats: RefCell::new(Vec::new()),
         }
     }
 
@@ -79,7 +87,8 @@ impl<'a> FnEmitter<'a> {
 
     /// Every value in the lanes of `lanes` (`elgen_runtime::batch::F64x4`): the vector
     /// arguments are arrays of four vectors (`q: &[Vector<N>; 4]`), each coordinate read
-    /// as the lanes of the four states, parameters and constants splat to all lanes, the
+    /// as the lanes of the four states, parameters splat to all lanes, constants read from
+    /// a table of splats (`elgen_runtime::batch::Splats`), the
     /// same operations in the same order as the single-state code (lane `k` is the
     /// single-state function at state `k`, bit for bit). Needs [`Self::with_arith`].
     pub fn with_lanes(mut self, lanes: TokenStream) -> Self {
@@ -189,12 +198,13 @@ impl<'a> FnEmitter<'a> {
             };
             let sins = (0..lanes).map(|k| lane(k, Leaf::SinQ));
             let coss = (0..lanes).map(|k| lane(k, Leaf::CosQ));
-            let args = (0..lanes).map(|k| match group.get(k) {
-                Some(&i) => {
-                    let iu = Literal::usize_unsuffixed(i as usize);
-                    quote!(q[#iu])
-                }
-                None => quote!(0.0),
+            // a padding lane repeats the group's first angle: a constant there would be
+            // folded, and LLVM would split the other three lanes into a pair and a
+            // scalar (the Panda's M 7 % slower than four lanes)
+            let args = (0..lanes).map(|k| {
+                let i = group.get(k).unwrap_or(&group[0]);
+                let iu = Literal::usize_unsuffixed(*i as usize);
+                quote!(q[#iu])
             });
             let rt = &self.inputs.runtime;
             stmts.extend(quote!(
@@ -250,7 +260,7 @@ impl<'a> FnEmitter<'a> {
                                 let rt = &self.inputs.runtime;
                                 stmts.extend(match (&self.lanes, &self.arith) {
                                     (Some(_), Some(a)) => {
-                                        quote!(let (#s, #c) = #x.sin_cos_each::<#a>();)
+                                        quote!(let (#s, #c) = #x.sin_cos::<#a>();)
                                     }
                                     (_, None) => quote!(let (#s, #c) = #rt::math::sin_cos(#x);),
                                     (None, Some(a)) => {
@@ -304,6 +314,17 @@ impl<'a> FnEmitter<'a> {
             }
         }
         let vals = roots.iter().map(|&r| self.operand(r)).collect();
+        let splats = self.splats.borrow();
+        if self.lanes.is_some() && !splats.is_empty() {
+            let rt = &self.inputs.runtime;
+            let n = Literal::usize_unsuffixed(splats.len());
+            let values = splats.iter().map(|&c| lit(c));
+            let table = quote! {
+                static SPLATS: #rt::batch::Splats<#n> = #rt::batch::Splats::new([#(#values),*]);
+                let k = SPLATS.opaque();
+            };
+            return (quote!(#table #stmts), vals);
+        }
         (stmts, vals)
     }
 
@@ -547,7 +568,14 @@ impl<'a> FnEmitter<'a> {
             Node::Const(c) => {
                 let l = lit(c);
                 match &self.lanes {
-                    Some(lanes) => quote!(#lanes::splat(#l)),
+                    Some(lanes) if c == 0.0 => quote!(#lanes::splat(#l)),
+                    Some(_) => {
+                        let mut splats = self.splats.borrow_mut();
+                        splats.push(c);
+                        let i = splats.len() - 1;
+                        let i = Literal::usize_unsuffixed(i);
+                        quote!(k.at(#i))
+                    }
                     None => l,
                 }
             }
