@@ -101,6 +101,14 @@ mod repr {
         let gt = cmp_op_mask_m256d::<{ cmp_op!(GreaterThanOrdered) }>(a, zeroed_m256d());
         move_mask_m256d(gt) as u8
     }
+    /// Bit `k` set where lane `k` is finite.
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        let abs = bitandnot_m256d(set_splat_m256d(-0.0), a);
+        let lt =
+            cmp_op_mask_m256d::<{ cmp_op!(LessThanOrdered) }>(abs, set_splat_m256d(f64::INFINITY));
+        move_mask_m256d(lt) as u8
+    }
     /// The 4 × 4 transpose: lane `j` of output `k` is lane `k` of input `j`.
     #[inline(always)]
     pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
@@ -177,6 +185,15 @@ mod repr {
         let gt = |x| move_mask_m128d(cmp_gt_mask_m128d(x, zeroed_m128d())) as u8;
         gt(a[0]) | gt(a[1]) << 2
     }
+    /// Bit `k` set where lane `k` is finite.
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        let lt = |x| {
+            let abs = bitandnot_m128d(set_splat_m128d(-0.0), x);
+            move_mask_m128d(cmp_lt_mask_m128d(abs, set_splat_m128d(f64::INFINITY))) as u8
+        };
+        lt(a[0]) | lt(a[1]) << 2
+    }
     /// The 4 × 4 transpose: lane `j` of output `k` is lane `k` of input `j`.
     #[inline(always)]
     pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
@@ -241,6 +258,10 @@ mod repr {
     #[inline(always)]
     pub fn positive(a: Repr) -> u8 {
         (0..4).fold(0, |m, k| m | ((a[k] > 0.0) as u8) << k)
+    }
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        (0..4).fold(0, |m, k| m | (a[k].is_finite() as u8) << k)
     }
     #[inline(always)]
     pub fn transpose(r: [Repr; 4]) -> [Repr; 4] {
@@ -378,6 +399,12 @@ impl F64x4 {
     pub fn positive(self) -> u8 {
         repr::positive(self.0)
     }
+
+    /// Bit `k` set where lane `k` is finite.
+    #[inline(always)]
+    pub fn finite(self) -> u8 {
+        repr::finite(self.0)
+    }
 }
 
 /// The constants of a batched function, each splat over the [`LANES`] and aligned for a
@@ -443,46 +470,56 @@ impl Neg for F64x4 {
     }
 }
 
-/// The four matrices whose entry `(i, j)` is lane `k` of `cols[j][i]` (column-major, as
-/// `nalgebra`'s `From<[[T; R]; C]>`).
+/// The outputs of a batched function, written entry by entry from the lanes
+/// ([`put4`], [`put1`]): the entries of a matrix in column-major order, as
+/// `nalgebra` stores them.
+pub trait Entries {
+    /// The entries as a slice.
+    fn entries(&mut self) -> &mut [f64];
+}
+
+/// [`Matrix`] and [`Vector`] alike.
+impl<const R: usize, const C: usize> Entries for nalgebra::SMatrix<f64, R, C> {
+    #[inline(always)]
+    fn entries(&mut self) -> &mut [f64] {
+        self.as_mut_slice()
+    }
+}
+
+/// Entries `e .. e + 4` of the four outputs: entry `e + j` of output `k` is lane `k` of
+/// `v[j]`, by one 4 × 4 transpose and four stores of four values. Generated code calls
+/// it with literal offsets, group after group, into the function's result, so that the
+/// compiler writes the result in place (a loop over a slice of groups, `matrices`,
+/// built the result in a temporary and copied it: 2 KB per call for an 8-joint `M`).
 #[inline(always)]
-pub fn matrices<const N: usize>(cols: [[F64x4; N]; N]) -> [Matrix<N>; LANES] {
-    let mut out = [Matrix::<N>::zeros(); LANES];
-    scatter(
-        cols.as_flattened(),
-        out.each_mut().map(|m| m.as_mut_slice()),
-    );
-    out
+pub fn put4<T: Entries>(out: &mut [T; LANES], e: usize, v: [F64x4; LANES]) {
+    let t = repr::transpose([v[0].0, v[1].0, v[2].0, v[3].0]);
+    for (o, t) in out.iter_mut().zip(t) {
+        o.entries()[e..e + LANES].copy_from_slice(&repr::array(t));
+    }
+}
+
+/// Entry `e` of the four outputs: lane `k` of `x` into output `k`.
+#[inline(always)]
+pub fn put1<T: Entries>(out: &mut [T; LANES], e: usize, x: F64x4) {
+    for (o, x) in out.iter_mut().zip(x.to_array()) {
+        o.entries()[e] = x;
+    }
 }
 
 /// The four vectors whose entry `i` is lane `k` of `v[i]`.
 #[inline(always)]
 pub fn vectors<const N: usize>(v: [F64x4; N]) -> [Vector<N>; LANES] {
     let mut out = [Vector::<N>::zeros(); LANES];
-    scatter(&v, out.each_mut().map(|o| o.as_mut_slice()));
+    let groups = v.chunks_exact(LANES);
+    let rest = groups.remainder();
+    for (g, x) in groups.enumerate() {
+        put4(&mut out, LANES * g, [x[0], x[1], x[2], x[3]]);
+    }
+    for (r, &x) in rest.iter().enumerate() {
+        put1(&mut out, N - rest.len() + r, x);
+    }
     out
-}
-
-/// `out(k)[e] = lane k of v[e]`: whole groups of four entries by a 4 × 4 transpose (four
-/// stores of four values instead of sixteen single ones), the rest lane by lane. Loops,
-/// not `from_fn` closures, which LLVM leaves as calls in functions this long.
-#[inline(always)]
-fn scatter(v: &[F64x4], out: [&mut [f64]; LANES]) {
-    let mut groups = v.chunks_exact(LANES);
-    let mut e = 0;
-    for g in groups.by_ref() {
-        let t = repr::transpose([g[0].0, g[1].0, g[2].0, g[3].0]);
-        for (k, t) in t.into_iter().enumerate() {
-            out[k][e..e + LANES].copy_from_slice(&repr::array(t));
-        }
-        e += LANES;
-    }
-    for x in groups.remainder() {
-        for (k, x) in x.to_array().into_iter().enumerate() {
-            out[k][e] = x;
-        }
-        e += 1;
-    }
 }
 
 /// The forward-dynamics results of a batched Cholesky solve: lane `k` of `qdd` where bit
@@ -494,13 +531,30 @@ pub fn solutions<const N: usize>(
     qdd: [F64x4; N],
     q: &[Vector<N>; LANES],
 ) -> [Result<Vector<N>, DynamicsError>; LANES] {
-    let v = vectors(qdd);
+    let finite = qdd.iter().fold(0b1111, |m, x| m & x.finite());
+    let [a, b, c, d] = vectors(qdd);
+    if positive & finite == 0b1111 {
+        return [Ok(a), Ok(b), Ok(c), Ok(d)];
+    }
+    failures(positive, finite, [a, b, c, d], q)
+}
+
+/// [`solutions`] where a lane failed (out of line: building the errors is many times
+/// the cost of the solve, and it is never taken along a simulation).
+#[cold]
+#[inline(never)]
+fn failures<const N: usize>(
+    positive: u8,
+    finite: u8,
+    v: [Vector<N>; LANES],
+    q: &[Vector<N>; LANES],
+) -> [Result<Vector<N>, DynamicsError>; LANES] {
     core::array::from_fn(|k| {
         if positive & (1 << k) == 0 {
             Err(DynamicsError::NotPositiveDefinite {
                 q: q[k].iter().copied().collect(),
             })
-        } else if v[k].iter().all(|x| x.is_finite()) {
+        } else if finite & (1 << k) != 0 {
             Ok(v[k])
         } else {
             Err(DynamicsError::NonFinite {
@@ -710,9 +764,10 @@ mod tests {
     fn transposed_groups_and_the_remainder_land_in_place() {
         // 9 and 6 entries: two groups of four and one left over, one group and two
         let x = |e: usize| F64x4::new(core::array::from_fn(|k| (10 * e + k) as f64));
-        let m = matrices::<3>(core::array::from_fn(|j| {
-            core::array::from_fn(|i| x(3 * j + i))
-        }));
+        let mut m = [Matrix::<3>::zeros(); LANES];
+        put4(&mut m, 0, [x(0), x(1), x(2), x(3)]);
+        put4(&mut m, 4, [x(4), x(5), x(6), x(7)]);
+        put1(&mut m, 8, x(8));
         let v = vectors::<6>(core::array::from_fn(x));
         for (k, (m, v)) in m.iter().zip(&v).enumerate() {
             for j in 0..3 {
@@ -727,15 +782,16 @@ mod tests {
     }
 
     #[test]
-    fn matrices_and_vectors_take_lane_k() {
+    fn puts_and_vectors_take_lane_k() {
         let v = [
             F64x4::new([1.0, 2.0, 3.0, 4.0]),
             F64x4::new([5.0, 6.0, 7.0, 8.0]),
         ];
         let vs = vectors(v);
         assert_eq!(vs[2], Vector::<2>::new(3.0, 7.0));
-        // column-major: cols[j][i] is entry (i, j)
-        let m = matrices([[v[0], v[1]], [v[1], v[0]]]);
+        // column-major: entry (i, j) at 2 j + i
+        let mut m = [Matrix::<2>::zeros(); LANES];
+        put4(&mut m, 0, [v[0], v[1], v[1], v[0]]);
         assert_eq!(m[1], Matrix::<2>::new(2.0, 6.0, 6.0, 2.0));
         let q = [Vector::<2>::zeros(); LANES];
         let r = solutions(0b1011, v, &q);
@@ -746,5 +802,12 @@ mod tests {
         ));
         let r = solutions(0b1111, [F64x4::new([1.0, f64::NAN, 0.0, 0.0]), v[0]], &q);
         assert!(matches!(r[1], Err(DynamicsError::NonFinite { .. })));
+        assert_eq!(r[0], Ok(Vector::<2>::new(1.0, 1.0)));
+        let inf = [f64::INFINITY, -f64::INFINITY, f64::NAN, -0.0];
+        assert_eq!(F64x4::new(inf).finite(), 0b1000);
+        assert_eq!(
+            F64x4::new([1e308, -2.0, 0.0, f64::MIN_POSITIVE]).finite(),
+            0b1111
+        );
     }
 }

@@ -108,7 +108,7 @@ impl<'a> FnEmitter<'a> {
     /// (`q`, `qd`, `qdd`); those the roots do not use are consumed with `let _ = …;` so
     /// the function compiles without warnings.
     pub fn emit(&self, roots: &[Id], args: &[&str]) -> (TokenStream, Vec<TokenStream>) {
-        self.emit_impl(roots, args, None)
+        self.emit_impl(roots, args, Sink::None)
     }
 
     /// The statements computing `roots` with each root's value stored into
@@ -123,18 +123,32 @@ impl<'a> FnEmitter<'a> {
         args: &[&str],
         dest: &dyn Fn(usize) -> TokenStream,
     ) -> TokenStream {
-        self.emit_impl(roots, args, Some(dest)).0
+        self.emit_impl(roots, args, Sink::Each(dest)).0
+    }
+
+    /// The statements computing `roots`, each group of roots (indices into `roots`,
+    /// in the order of the groups) written by `put(g, values)` as soon as the last of its
+    /// roots is computed. For the batched functions' outputs (`batch::put4`): a root's
+    /// live range ends at its group's store instead of at the end of the function.
+    pub fn emit_groups(
+        &self,
+        roots: &[Id],
+        args: &[&str],
+        groups: &[Vec<usize>],
+        put: &dyn Fn(usize, &[TokenStream]) -> TokenStream,
+    ) -> TokenStream {
+        self.emit_impl(roots, args, Sink::Groups(groups, put)).0
     }
 
     fn emit_impl(
         &self,
         roots: &[Id],
         args: &[&str],
-        sink: Option<&dyn Fn(usize) -> TokenStream>,
+        sink: Sink<'_>,
     ) -> (TokenStream, Vec<TokenStream>) {
         let topo = self.graph.live(roots);
         let fusion = self.fusion(&topo, roots);
-        let live = self.schedule(&topo, roots, &fusion, sink.is_some());
+        let live = self.schedule(&topo, roots, &fusion, matches!(sink, Sink::Each(_)));
         let live_leaves: BTreeSet<Leaf> = live
             .iter()
             .filter_map(|&id| self.graph.as_leaf(id))
@@ -294,26 +308,56 @@ impl<'a> FnEmitter<'a> {
         }
         // the stores of the roots: constants and leaves first, interior nodes after their `let`
         let mut stores: BTreeMap<Id, Vec<TokenStream>> = BTreeMap::new();
-        if let Some(dest) = sink {
-            let interior_ids: BTreeSet<Id> = interior.iter().map(|(id, _)| *id).collect();
-            for (k, &r) in roots.iter().enumerate() {
-                let d = dest(k);
-                if interior_ids.contains(&r) {
-                    stores.entry(r).or_default().push(d);
-                } else {
+        let position: BTreeMap<Id, usize> = interior
+            .iter()
+            .enumerate()
+            .map(|(k, (id, _))| (*id, k))
+            .collect();
+        match sink {
+            Sink::None => {}
+            Sink::Each(dest) => {
+                for (k, &r) in roots.iter().enumerate() {
+                    let d = dest(k);
                     let v = self.operand(r);
-                    stmts.extend(quote!(#d = #v;));
+                    let st = quote!(#d = #v;);
+                    if position.contains_key(&r) {
+                        stores.entry(r).or_default().push(st);
+                    } else {
+                        stmts.extend(st);
+                    }
+                }
+            }
+            Sink::Groups(groups, put) => {
+                for (g, members) in groups.iter().enumerate() {
+                    let vals: Vec<TokenStream> =
+                        members.iter().map(|&k| self.operand(roots[k])).collect();
+                    let st = put(g, &vals);
+                    // after the member computed last
+                    let last = members
+                        .iter()
+                        .filter_map(|&k| position.get(&roots[k]).map(|&p| (p, roots[k])))
+                        .max();
+                    match last {
+                        Some((_, id)) => stores.entry(id).or_default().push(st),
+                        None => stmts.extend(st),
+                    }
                 }
             }
         }
-        stmts.extend(self.chunked(&interior, roots, &fusion, &stores));
+        // a group's store reads roots computed before its last one: every root stays
+        // visible to the end then (its live range still ends at its last use)
+        let export_stored = matches!(sink, Sink::Groups(..));
+        stmts.extend(self.chunked(&interior, roots, &fusion, &stores, export_stored));
         for a in args {
             if !used_args.contains(a) {
                 let a = format_ident!("{}", a);
                 stmts.extend(quote!(let _ = #a;));
             }
         }
-        let vals = roots.iter().map(|&r| self.operand(r)).collect();
+        let vals = match sink {
+            Sink::Groups(..) => Vec::new(), // written by the groups' statements
+            _ => roots.iter().map(|&r| self.operand(r)).collect(),
+        };
         let splats = self.splats.borrow();
         if self.lanes.is_some() && !splats.is_empty() {
             let rt = &self.inputs.runtime;
@@ -423,19 +467,20 @@ impl<'a> FnEmitter<'a> {
     /// overflowed rustc's stack in optimized builds with debug info. Blocks bound the
     /// nesting depth by about `n / CHUNK + CHUNK`.
     /// `stores` are the statements that follow a node's `let` (its value stored into an
-    /// output, [`Self::emit_stores`]); a stored root is not handed on to the end.
+    /// output, [`Self::emit_stores`], [`Self::emit_groups`]); a stored root is not handed
+    /// on to the end unless `export_stored`.
     fn chunked(
         &self,
         interior: &[(Id, TokenStream)],
         roots: &[Id],
         fusion: &Fusion,
         stores: &BTreeMap<Id, Vec<TokenStream>>,
+        export_stored: bool,
     ) -> TokenStream {
         let stored = |id: &Id| -> TokenStream {
-            let x = node_ident(*id);
             let mut s = TokenStream::new();
-            for d in stores.get(id).into_iter().flatten() {
-                s.extend(quote!(#d = #x;));
+            for st in stores.get(id).into_iter().flatten() {
+                s.extend(st.clone());
             }
             s
         };
@@ -464,7 +509,7 @@ impl<'a> FnEmitter<'a> {
             }
         }
         for r in roots {
-            if chunk_of.contains_key(r) && !stores.contains_key(r) {
+            if chunk_of.contains_key(r) && (export_stored || !stores.contains_key(r)) {
                 last_use.insert(*r, usize::MAX);
             }
         }
@@ -639,6 +684,20 @@ impl<'a> FnEmitter<'a> {
             }
         }
     }
+}
+
+/// Where [`FnEmitter::emit_impl`] writes the roots.
+#[derive(Clone, Copy)]
+enum Sink<'s> {
+    /// Nowhere: the caller takes the roots' values.
+    None,
+    /// Each root `k` into the place `dest(k)`.
+    Each(&'s dyn Fn(usize) -> TokenStream),
+    /// Each group of roots by the statement `put(g, values)`.
+    Groups(
+        &'s [Vec<usize>],
+        &'s dyn Fn(usize, &[TokenStream]) -> TokenStream,
+    ),
 }
 
 /// One fused multiply-add `±a·b ± c` replacing the node that adds the product `a·b`.

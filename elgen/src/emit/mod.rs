@@ -577,18 +577,44 @@ fn batch_methods(
     let mat_n = quote!(#rt::Matrix<#n_lit>);
     let states = quote!([#vec_n; #rt::batch::LANES]);
     let arg = |name: &str| dispatch::Param::by_ref(name, states.clone());
-    let vectors = |roots: &[crate::sym::Id], args: &[&str]| {
-        let (body, vals) = emit(roots, args);
-        quote!({ #body #rt::batch::vectors([#(#vals),*]) })
+    // the outputs of `M`, `τ`, `C q̇ + G`: each group of four entries written into the
+    // result (`batch::put4`) as soon as its last entry is computed
+    let into = |roots: &[crate::sym::Id], args: &[&str], out: &TokenStream| {
+        let groups: Vec<Vec<usize>> = (0..roots.len())
+            .collect::<Vec<_>>()
+            .chunks(4)
+            .map(<[usize]>::to_vec)
+            .collect();
+        let put = |g: usize, vals: &[TokenStream]| {
+            let at = |j: usize| proc_macro2::Literal::usize_unsuffixed(4 * g + j);
+            if vals.len() == 4 {
+                let e = at(0);
+                return quote!(#rt::batch::put4(&mut out, #e, [#(#vals),*]););
+            }
+            let mut st = TokenStream::new();
+            for (j, v) in vals.iter().enumerate() {
+                let e = at(j);
+                st.extend(quote!(#rt::batch::put1(&mut out, #e, #v);));
+            }
+            st
+        };
+        let body = FnEmitter::new(&sd.graph, inputs)
+            .with_arith(quote!(A))
+            .with_lanes(lanes.clone())
+            .emit_groups(roots, args, &groups, &put);
+        quote!({
+            type L = #rt::batch::F64x4;
+            let mut out = [<#out>::zeros(); #rt::batch::LANES];
+            #body
+            out
+        })
     };
-    let m = {
-        let (body, vals) = emit(&sd.mass_matrix, &["q"]);
-        let cols = (0..n).map(|j| {
-            let col = (0..n).map(|i| &vals[i * n + j]);
-            quote!([#(#col),*])
-        });
-        quote!({ #body #rt::batch::matrices([#(#cols),*]) })
-    };
+    // column-major, as nalgebra stores it: entry (i, j) at j n + i
+    let m_roots: Vec<crate::sym::Id> = (0..n * n)
+        .map(|e| sd.mass_matrix[(e % n) * n + e / n])
+        .collect();
+    let m = into(&m_roots, &["q"], &mat_n);
+    let vectors = |roots: &[crate::sym::Id], args: &[&str]| into(roots, args, &vec_n);
     let tau = vectors(&sd.inverse_dynamics, &["q", "qd", "qdd"]);
     let nle = vectors(&sd.nonlinear_effects, &["q", "qd"]);
     let fdyn = forward_dynamics_tokens(sd, &emit, rt, Some(&lanes));
