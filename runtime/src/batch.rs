@@ -311,6 +311,30 @@ impl F64x4 {
         Self::new([v[0][i], v[1][i], v[2][i], v[3][i]])
     }
 
+    /// Every entry of the four vectors `v`: entry `i` of the result is
+    /// [`F64x4::gather`]`(v, i)`, whole groups of four entries by a 4 × 4 transpose of
+    /// four loads (what a batched function does first with each argument it reads).
+    #[inline(always)]
+    pub fn gather_all<const N: usize>(v: &[Vector<N>; LANES]) -> [Self; N] {
+        let mut out = [Self::splat(0.0); N];
+        let mut i = 0;
+        while i + LANES <= N {
+            let row = |k: usize| {
+                let r = &v[k].as_slice()[i..i + LANES];
+                repr::new([r[0], r[1], r[2], r[3]])
+            };
+            let t = repr::transpose([row(0), row(1), row(2), row(3)]);
+            for (j, t) in t.into_iter().enumerate() {
+                out[i + j] = F64x4(t);
+            }
+            i += LANES;
+        }
+        for (j, o) in out.iter_mut().enumerate().skip(i) {
+            *o = Self::gather(v, j);
+        }
+        out
+    }
+
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Self::new(self.to_array().map(f))
@@ -349,6 +373,33 @@ impl F64x4 {
         {
             let (s, c) = crate::math::sin_cos_lanes_with::<A, LANES>(self.to_array());
             (Self::new(s), Self::new(c))
+        }
+    }
+
+    /// [`F64x4::sin_cos`] of each of `x` (in a build for AVX2 and FMA with one range check
+    /// and one read of the constants' address for all).
+    #[inline(always)]
+    pub fn sin_cos_n<A: Arith, const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "fma"
+        ))]
+        {
+            let (s, c) = crate::math::sin_cos4_avx2_n(x.map(|v| v.0));
+            (s.map(F64x4), c.map(F64x4))
+        }
+        #[cfg(not(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "fma"
+        )))]
+        {
+            let (mut s, mut c) = ([Self::splat(0.0); K], [Self::splat(0.0); K]);
+            for i in 0..K {
+                (s[i], c[i]) = x[i].sin_cos::<A>();
+            }
+            (s, c)
         }
     }
 
@@ -758,6 +809,36 @@ mod tests {
         }
         assert_eq!(F64x4::new([1.0, 0.0, -1.0, f64::NAN]).positive(), 0b0001);
         assert_eq!(F64x4::new([1.0, 2.0, 1e-300, 5.0]).positive(), 0b1111);
+    }
+
+    #[test]
+    fn gathered_arguments_and_their_sines_are_the_lanes_ones() {
+        // 9 entries: two groups of four by transposes and one left over
+        let v: [Vector<9>; LANES] =
+            core::array::from_fn(|k| Vector::from_fn(|i, _| (10 * i + k) as f64 * 0.37 - 9.0));
+        let all = F64x4::gather_all(&v);
+        for (i, x) in all.iter().enumerate() {
+            assert_eq!(*x, F64x4::gather(&v, i));
+        }
+        // one call for several registers is each register's call, bit for bit, also
+        // where one register falls back (a lane beyond the limit, a NaN)
+        let mut x = [all[0], all[4], all[8]];
+        for odd in [None, Some(2e6), Some(f64::NAN)] {
+            if let Some(o) = odd {
+                let mut a = x[1].to_array();
+                a[2] = o;
+                x[1] = F64x4::new(a);
+            }
+            let bits = |v: F64x4| v.to_array().map(f64::to_bits);
+            let (s, c) = F64x4::sin_cos_n::<Portable, 3>(x);
+            let (sf, cf) = F64x4::sin_cos_n::<crate::isa::Fused, 3>(x);
+            for i in 0..3 {
+                let (si, ci) = x[i].sin_cos::<Portable>();
+                assert_eq!((bits(s[i]), bits(c[i])), (bits(si), bits(ci)));
+                let (si, ci) = x[i].sin_cos::<crate::isa::Fused>();
+                assert_eq!((bits(sf[i]), bits(cf[i])), (bits(si), bits(ci)));
+            }
+        }
     }
 
     #[test]

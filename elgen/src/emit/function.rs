@@ -179,10 +179,49 @@ impl<'a> FnEmitter<'a> {
                 quote!(_)
             }
         };
-        // in lanes mode the same grouping, each angle's four states in the lanes of one
-        // `sin_cos` (the polynomial of `sin_cos4`): lane k computes what the single-state
-        // function computes at state k, bit for bit
+        // the arguments read in lanes mode, each gathered once into `[F64x4; N]` (4 × 4
+        // transposes) as `q_lanes` and friends
+        let gathered: RefCell<BTreeSet<&str>> = RefCell::new(BTreeSet::new());
+        let lanes_of = |arg: &'static str| {
+            gathered.borrow_mut().insert(arg);
+            format_ident!("{}_lanes", arg)
+        };
+        // in lanes mode every angle the single-state function computes by the polynomial
+        // (those of the groups, and a last single angle whose sine and cosine are both
+        // used) in one `sin_cos_n`: lane k computes what the single-state function
+        // computes at state k, bit for bit
+        if let Some(l) = &self.lanes {
+            let lone = |g: &[u32]| g.len() == 1 && angles.len() > 1;
+            let both = |i: u32| {
+                live_leaves.contains(&Leaf::SinQ(i)) && live_leaves.contains(&Leaf::CosQ(i))
+            };
+            let poly: Vec<u32> = angles
+                .chunks(SIN_COS_LANES)
+                .filter(|g| !lone(g) || both(g[0]))
+                .flatten()
+                .copied()
+                .collect();
+            if !poly.is_empty() {
+                used_args.insert("q");
+                batched.extend(poly.iter().copied());
+                let q = lanes_of("q");
+                let sins = poly.iter().map(|&i| bind(i, Leaf::SinQ));
+                let coss = poly.iter().map(|&i| bind(i, Leaf::CosQ));
+                let xs = poly.iter().map(|&i| {
+                    let iu = Literal::usize_unsuffixed(i as usize);
+                    quote!(#q[#iu])
+                });
+                let arith = self.arith.as_ref().expect("lanes need an arithmetic");
+                let k = Literal::usize_unsuffixed(poly.len());
+                stmts.extend(quote!(
+                    let ([#(#sins),*], [#(#coss),*]) = #l::sin_cos_n::<#arith, #k>([#(#xs),*]);
+                ));
+            }
+        }
         for group in angles.chunks(SIN_COS_LANES) {
+            if self.lanes.is_some() {
+                break;
+            }
             // a last single angle beside a group of four: one scalar call, which overlaps
             // with the lanes (UR5 2–3 % faster than a padded pair); alone: a padded pair,
             // branch-free (the two-link M 21 → 16 ns)
@@ -191,15 +230,6 @@ impl<'a> FnEmitter<'a> {
             }
             used_args.insert("q");
             batched.extend(group.iter().copied());
-            if let Some(l) = &self.lanes {
-                for &i in group {
-                    let (s, c) = (bind(i, Leaf::SinQ), bind(i, Leaf::CosQ));
-                    let iu = Literal::usize_unsuffixed(i as usize);
-                    let arith = self.arith.as_ref().expect("lanes need an arithmetic");
-                    stmts.extend(quote!(let (#s, #c) = #l::gather(q, #iu).sin_cos::<#arith>();));
-                }
-                continue;
-            }
             let (lanes, func) = match (group.len() <= 2, &self.arith) {
                 (true, None) => (2, quote!(sin_cos2)),
                 (false, None) => (SIN_COS_LANES, quote!(sin_cos4)),
@@ -226,12 +256,17 @@ impl<'a> FnEmitter<'a> {
             ));
         }
         // entry `i` of the argument `arg`: of each of the four states in lanes mode
-        let read = |arg: &str, i: u32| {
-            let arg = format_ident!("{}", arg);
+        let read = |arg: &'static str, i: u32| {
             let i = Literal::usize_unsuffixed(i as usize);
             match &self.lanes {
-                Some(l) => quote!(#l::gather(#arg, #i)),
-                None => quote!(#arg[#i]),
+                Some(_) => {
+                    let a = lanes_of(arg);
+                    quote!(#a[#i])
+                }
+                None => {
+                    let a = format_ident!("{}", arg);
+                    quote!(#a[#i])
+                }
             }
         };
         for &id in &live {
@@ -359,15 +394,22 @@ impl<'a> FnEmitter<'a> {
             _ => roots.iter().map(|&r| self.operand(r)).collect(),
         };
         let splats = self.splats.borrow();
-        if self.lanes.is_some() && !splats.is_empty() {
-            let rt = &self.inputs.runtime;
-            let n = Literal::usize_unsuffixed(splats.len());
-            let values = splats.iter().map(|&c| lit(c));
-            let table = quote! {
-                static SPLATS: #rt::batch::Splats<#n> = #rt::batch::Splats::new([#(#values),*]);
-                let k = SPLATS.opaque();
-            };
-            return (quote!(#table #stmts), vals);
+        if let Some(l) = &self.lanes {
+            let mut head = TokenStream::new();
+            if !splats.is_empty() {
+                let rt = &self.inputs.runtime;
+                let n = Literal::usize_unsuffixed(splats.len());
+                let values = splats.iter().map(|&c| lit(c));
+                head.extend(quote! {
+                    static SPLATS: #rt::batch::Splats<#n> = #rt::batch::Splats::new([#(#values),*]);
+                    let k = SPLATS.opaque();
+                });
+            }
+            for arg in gathered.borrow().iter() {
+                let (a, lanes) = (format_ident!("{}", arg), format_ident!("{}_lanes", arg));
+                head.extend(quote!(let #lanes = #l::gather_all(#a);));
+            }
+            return (quote!(#head #stmts), vals);
         }
         (stmts, vals)
     }
