@@ -30,7 +30,12 @@
 //! (one entry per use) that the compiler cannot see through: an AVX2 instruction then
 //! takes the constant as its memory operand, where a known constant would first be
 //! broadcast into a register (AVX2 has no broadcast operands; measured on the UR5 and
-//! the Panda: 5–10 % fewer instructions per call, docs/performance.md).
+//! the Panda with `target-cpu=native`: 3–11 % fewer instructions per call).
+//!
+//! **Arguments and results.** A batched function gathers each argument once
+//! ([`F64x4::gather_all`], 4 × 4 transposes), computes all its polynomial sines and
+//! cosines in one [`F64x4::sin_cos_n`], and writes each group of four outputs into its
+//! result as soon as the group is computed ([`put4`], [`put1`]).
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -540,8 +545,8 @@ impl<const R: usize, const C: usize> Entries for nalgebra::SMatrix<f64, R, C> {
 /// Entries `e .. e + 4` of the four outputs: entry `e + j` of output `k` is lane `k` of
 /// `v[j]`, by one 4 × 4 transpose and four stores of four values. Generated code calls
 /// it with literal offsets, group after group, into the function's result, so that the
-/// compiler writes the result in place (a loop over a slice of groups, `matrices`,
-/// built the result in a temporary and copied it: 2 KB per call for an 8-joint `M`).
+/// compiler writes the result in place (a loop over the groups of an array of values
+/// builds the result in a temporary and copies it: 2 KB per call for an 8-joint `M`).
 #[inline(always)]
 pub fn put4<T: Entries>(out: &mut [T; LANES], e: usize, v: [F64x4; LANES]) {
     let t = repr::transpose([v[0].0, v[1].0, v[2].0, v[3].0]);

@@ -244,6 +244,14 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
         s[i] = f64::from_bits(sin1 ^ sign_sin);
         c[i] = f64::from_bits(cos1 ^ sign_cos);
     }
+    // the fused variant runs in a default build's AVX2 + FMA function, where this plain
+    // code is what LLVM vectorizes: where a generated function uses only some of the
+    // results, it split the lanes into a pair and single ones; results that must be in
+    // memory are used whole (the Panda's `M` and `τ` 7–13 % faster, the UR5's `M` 4 %
+    // slower, docs/performance.md)
+    if A::FUSED && N > 1 {
+        return core::hint::black_box((s, c));
+    }
     (s, c)
 }
 

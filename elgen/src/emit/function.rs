@@ -343,6 +343,8 @@ impl<'a> FnEmitter<'a> {
         }
         // the stores of the roots: constants and leaves first, interior nodes after their `let`
         let mut stores: BTreeMap<Id, Vec<TokenStream>> = BTreeMap::new();
+        // (value, position in `interior` of the statement that reads it) of the stores
+        let mut reads: Vec<(Id, usize)> = Vec::new();
         let position: BTreeMap<Id, usize> = interior
             .iter()
             .enumerate()
@@ -367,22 +369,27 @@ impl<'a> FnEmitter<'a> {
                     let vals: Vec<TokenStream> =
                         members.iter().map(|&k| self.operand(roots[k])).collect();
                     let st = put(g, &vals);
-                    // after the member computed last
+                    // after the member computed last, which reads the others there
                     let last = members
                         .iter()
                         .filter_map(|&k| position.get(&roots[k]).map(|&p| (p, roots[k])))
                         .max();
                     match last {
-                        Some((_, id)) => stores.entry(id).or_default().push(st),
+                        Some((p, id)) => {
+                            stores.entry(id).or_default().push(st);
+                            reads.extend(members.iter().map(|&k| (roots[k], p)));
+                        }
                         None => stmts.extend(st),
                     }
                 }
             }
         }
-        // a group's store reads roots computed before its last one: every root stays
-        // visible to the end then (its live range still ends at its last use)
-        let export_stored = matches!(sink, Sink::Groups(..));
-        stmts.extend(self.chunked(&interior, roots, &fusion, &stores, export_stored));
+        // the roots read after all the statements: their values, unless stored
+        let to_end: Vec<Id> = match sink {
+            Sink::None => roots.to_vec(),
+            Sink::Each(_) | Sink::Groups(..) => Vec::new(),
+        };
+        stmts.extend(self.chunked(&interior, &to_end, &fusion, &stores, &reads));
         for a in args {
             if !used_args.contains(a) {
                 let a = format_ident!("{}", a);
@@ -508,16 +515,17 @@ impl<'a> FnEmitter<'a> {
     /// writer recurses once per scope: the Panda's Coriolis matrix (≈ 3 900 `let`s)
     /// overflowed rustc's stack in optimized builds with debug info. Blocks bound the
     /// nesting depth by about `n / CHUNK + CHUNK`.
-    /// `stores` are the statements that follow a node's `let` (its value stored into an
-    /// output, [`Self::emit_stores`], [`Self::emit_groups`]); a stored root is not handed
-    /// on to the end unless `export_stored`.
+    /// `to_end` are the values read after the last block (the function's results);
+    /// `stores` the statements that follow a node's `let` (values stored into an output,
+    /// [`Self::emit_stores`], [`Self::emit_groups`]), `reads` the values such a
+    /// statement reads, with the position of the node it follows.
     fn chunked(
         &self,
         interior: &[(Id, TokenStream)],
-        roots: &[Id],
+        to_end: &[Id],
         fusion: &Fusion,
         stores: &BTreeMap<Id, Vec<TokenStream>>,
-        export_stored: bool,
+        reads: &[(Id, usize)],
     ) -> TokenStream {
         let stored = |id: &Id| -> TokenStream {
             let mut s = TokenStream::new();
@@ -550,8 +558,14 @@ impl<'a> FnEmitter<'a> {
                 }
             }
         }
-        for r in roots {
-            if chunk_of.contains_key(r) && (export_stored || !stores.contains_key(r)) {
+        for &(id, at) in reads {
+            if chunk_of.contains_key(&id) {
+                let e = last_use.entry(id).or_insert(0);
+                *e = (*e).max(at / CHUNK);
+            }
+        }
+        for r in to_end {
+            if chunk_of.contains_key(r) {
                 last_use.insert(*r, usize::MAX);
             }
         }
