@@ -483,10 +483,21 @@ impl<const K: usize> Splats<K> {
         Splats(t)
     }
 
-    /// The table behind [`core::hint::black_box`].
+    /// The table behind [`core::hint::black_box`] where the build targets AVX (lanes in
+    /// 256-bit registers, which take no broadcast operands); the table itself otherwise,
+    /// where SSE2 instructions take a known constant as a 16-byte memory operand (default
+    /// build, hidden against known: the Panda's batched τ 110 → 99 ns, forward dynamics
+    /// 244 → 216 ns, M 70 → 76 ns).
     #[inline(always)]
     pub fn opaque(&self) -> &Self {
-        core::hint::black_box(self)
+        #[cfg(target_feature = "avx")]
+        {
+            core::hint::black_box(self)
+        }
+        #[cfg(not(target_feature = "avx"))]
+        {
+            self
+        }
     }
 
     /// Constant `i` in every lane.

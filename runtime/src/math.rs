@@ -216,7 +216,13 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
     if !x.iter().fold(true, |ok, v| ok & (v.abs() < SIN_COS4_LIMIT)) {
         return sin_cos_each(x);
     }
-    let t = SIN_COS_TABLE.opaque();
+    // hidden from the compiler in the fused variant too, which LLVM vectorizes in AVX
+    // registers inside a default build's AVX2 + FMA function
+    let t = if A::FUSED {
+        core::hint::black_box(&SIN_COS_TABLE)
+    } else {
+        SIN_COS_TABLE.opaque()
+    };
     let (mut s, mut c) = ([0.0; N], [0.0; N]);
     for i in 0..N {
         let k = |j: usize| t.lanes(j)[i % LANES];
