@@ -182,10 +182,16 @@ const I_ONE: usize = 6;
 const I_SIN: usize = 7;
 const I_COS: usize = 13;
 
-/// The constants of [`sin_cos_lanes_with`] splat over four lanes, read through
-/// [`Splats::opaque`]: LLVM then takes each as the memory operand of its instruction
-/// instead of broadcasting it into a register first (AVX2 has no broadcast operands).
-static SIN_COS_TABLE: Splats<19> = Splats::new(concat_constants(HEAD, SIN, COS));
+/// The constants of the sine and cosine lanes, in the order of the `I_` positions.
+const SIN_COS_CONSTANTS: [f64; 19] = concat_constants(HEAD, SIN, COS);
+
+/// [`SIN_COS_CONSTANTS`] splat over four lanes, for lanes in AVX registers: read through
+/// [`Splats::opaque`] (or `black_box`), LLVM takes each as the memory operand of its
+/// instruction instead of broadcasting it into a register first (AVX2 has no broadcast
+/// operands). SSE2 lanes take the constants themselves: a static of this crate is opaque
+/// to the generated code's crate anyway, and its loads, not known to be aligned, cannot
+/// be SSE2 memory operands (the UR5's `G` in a default build 37 → 48 ns with the table).
+static SIN_COS_TABLE: Splats<19> = Splats::new(SIN_COS_CONSTANTS);
 
 /// Sines and cosines in `N` lanes, in plain `f64`/`u64` arithmetic per lane that LLVM
 /// vectorizes (the algorithm of Cephes' `sin`/`cos` after Agner Fog's vector class
@@ -216,16 +222,16 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
     if !x.iter().fold(true, |ok, v| ok & (v.abs() < SIN_COS4_LIMIT)) {
         return sin_cos_each(x);
     }
-    // hidden from the compiler in the fused variant too, which LLVM vectorizes in AVX
-    // registers inside a default build's AVX2 + FMA function
-    let t = if A::FUSED {
-        core::hint::black_box(&SIN_COS_TABLE)
-    } else {
-        SIN_COS_TABLE.opaque()
-    };
+    // the table where the lanes are AVX registers: a build for AVX, or the fused variant,
+    // which LLVM vectorizes in AVX registers inside a default build's AVX2 + FMA function
+    let table =
+        (A::FUSED || cfg!(target_feature = "avx")).then(|| core::hint::black_box(&SIN_COS_TABLE));
     let (mut s, mut c) = ([0.0; N], [0.0; N]);
     for i in 0..N {
-        let k = |j: usize| t.lanes(j)[i % LANES];
+        let k = |j: usize| match table {
+            Some(t) => t.lanes(j)[i % LANES],
+            None => SIN_COS_CONSTANTS[j],
+        };
         let xa = x[i].abs();
         let ym = fma(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
         let q = ym.to_bits();
