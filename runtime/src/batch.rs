@@ -367,7 +367,7 @@ impl F64x4 {
             target_feature = "fma"
         ))]
         {
-            let (s, c) = crate::math::sin_cos4_avx2(self.0);
+            let (s, c) = crate::math::avx2::sin_cos4(self.0);
             (F64x4(s), F64x4(c))
         }
         #[cfg(not(all(
@@ -391,7 +391,7 @@ impl F64x4 {
             target_feature = "fma"
         ))]
         {
-            let (s, c) = crate::math::sin_cos4_avx2_n(x.map(|v| v.0));
+            let (s, c) = crate::math::avx2::sin_cos4_n(x.map(|v| v.0));
             (s.map(F64x4), c.map(F64x4))
         }
         #[cfg(not(all(

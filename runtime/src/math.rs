@@ -95,7 +95,7 @@ pub fn sin_cos4_with<A: Arith>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     ))]
     {
         use safe_arch::m256d;
-        let (s, c) = sin_cos4_avx2(m256d::from_array(x));
+        let (s, c) = avx2::sin_cos4(m256d::from_array(x));
         (s.to_array(), c.to_array())
     }
     #[cfg(not(all(
@@ -280,102 +280,92 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
     target_feature = "avx2",
     target_feature = "fma"
 ))]
-#[inline(always)]
-pub(crate) fn sin_cos4_avx2(v: safe_arch::m256d) -> (safe_arch::m256d, safe_arch::m256d) {
-    let ([s], [c]) = sin_cos4_avx2_n([v]);
-    (s, c)
-}
-
-/// [`sin_cos4_avx2`] of `K` registers: one range check and one read of the constants'
-/// address for all (a register with a lane out of range falls back on its own, as a
-/// call of [`sin_cos4_avx2`] would).
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
-#[inline(always)]
-pub(crate) fn sin_cos4_avx2_n<const K: usize>(
-    v: [safe_arch::m256d; K],
-) -> ([safe_arch::m256d; K], [safe_arch::m256d; K]) {
+pub(crate) mod avx2 {
+    use super::*;
     use safe_arch::*;
-    let sign = set_splat_m256d(-0.0);
-    let limit = set_splat_m256d(SIN_COS4_LIMIT);
-    // `!(|x| < LIMIT)` also catches NaN
-    let in_range = |x: m256d| {
-        let xa = bitandnot_m256d(sign, x);
-        move_mask_m256d(cmp_op_mask_m256d::<{ cmp_op!(LessThanOrdered) }>(xa, limit)) == 0b1111
-    };
-    if !v.iter().fold(true, |ok, &x| ok & in_range(x)) {
-        return sin_cos4_avx2_fallback(v);
-    }
-    let t = SIN_COS_TABLE.opaque();
-    let k = |j: usize| load_unaligned_m256d(t.lanes(j));
-    let (mut s, mut c) = ([sign; K], [sign; K]);
-    for i in 0..K {
-        let xa = bitandnot_m256d(sign, v[i]);
-        let ym = fused_mul_add_m256d(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
-        let y = sub_m256d(ym, k(I_MAGIC));
-        let r = fused_mul_neg_add_m256d(y, k(I_DP1), xa);
-        let r = fused_mul_neg_add_m256d(y, k(I_DP2), r);
-        let r = fused_mul_neg_add_m256d(y, k(I_DP3), r);
-        let r2 = mul_m256d(r, r);
-        let horner = |at: usize| {
-            let mut acc = k(at + 5);
-            for m in (0..5).rev() {
-                acc = fused_mul_add_m256d(acc, r2, k(at + m));
-            }
-            acc
-        };
-        let ps = fused_mul_add_m256d(mul_m256d(r, r2), horner(I_SIN), r);
-        let pc = fused_mul_add_m256d(
-            mul_m256d(r2, r2),
-            horner(I_COS),
-            fused_mul_add_m256d(k(I_HALF), r2, k(I_ONE)),
-        );
-        let q = cast_to_m256i_from_m256d(ym);
-        let bits = |i: m256i| cast_to_m256d_from_m256i(i);
-        // the quadrant's bit 0 in the sign bit: sine and cosine swapped
-        let odd = bits(shl_imm_u64_m256i::<63>(q));
-        let (sin1, cos1) = (
-            blend_varying_m256d(ps, pc, odd),
-            blend_varying_m256d(pc, ps, odd),
-        );
-        // bit 1 of the quadrant (of the quadrant + 1 for the cosine) in the sign bit
-        let sign_sin = bitand_m256d(bitxor_m256d(bits(shl_imm_u64_m256i::<62>(q)), v[i]), sign);
-        let q1 = add_i64_m256i(q, set_splat_i64_m256i(1));
-        let sign_cos = bitand_m256d(bits(shl_imm_u64_m256i::<62>(q1)), sign);
-        s[i] = bitxor_m256d(sin1, sign_sin);
-        c[i] = bitxor_m256d(cos1, sign_cos);
-    }
-    (s, c)
-}
 
-/// [`sin_cos4_avx2_n`] where some lane is out of range: register by register, the
-/// polynomial, or [`sin_cos`] per lane for a register with a lane out of range.
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
-#[cold]
-#[inline(never)]
-fn sin_cos4_avx2_fallback<const K: usize>(
-    v: [safe_arch::m256d; K],
-) -> ([safe_arch::m256d; K], [safe_arch::m256d; K]) {
-    use safe_arch::m256d;
-    let (mut s, mut c) = ([m256d::default(); K], [m256d::default(); K]);
-    for i in 0..K {
-        let x = v[i].to_array();
-        (s[i], c[i]) = if x.iter().all(|a| a.abs() < SIN_COS4_LIMIT) {
-            let ([si], [ci]) = sin_cos4_avx2_n([v[i]]);
-            (si, ci)
-        } else {
-            let (si, ci) = sin_cos_each(x);
-            (m256d::from_array(si), m256d::from_array(ci))
-        };
+    /// Sines and cosines of the four lanes of `v`.
+    #[inline(always)]
+    pub(crate) fn sin_cos4(v: m256d) -> (m256d, m256d) {
+        let ([s], [c]) = sin_cos4_n([v]);
+        (s, c)
     }
-    (s, c)
+
+    /// [`sin_cos4`] of `K` registers: one range check and one read of the constants'
+    /// address for all (a register with a lane out of range falls back on its own, as a
+    /// call of [`sin_cos4`] would).
+    #[inline(always)]
+    pub(crate) fn sin_cos4_n<const K: usize>(v: [m256d; K]) -> ([m256d; K], [m256d; K]) {
+        let sign = set_splat_m256d(-0.0);
+        let limit = set_splat_m256d(SIN_COS4_LIMIT);
+        // `!(|x| < LIMIT)` also catches NaN
+        let in_range = |x: m256d| {
+            let xa = bitandnot_m256d(sign, x);
+            move_mask_m256d(cmp_op_mask_m256d::<{ cmp_op!(LessThanOrdered) }>(xa, limit)) == 0b1111
+        };
+        if !v.iter().fold(true, |ok, &x| ok & in_range(x)) {
+            return fallback(v);
+        }
+        let t = SIN_COS_TABLE.opaque();
+        let k = |j: usize| load_unaligned_m256d(t.lanes(j));
+        let (mut s, mut c) = ([sign; K], [sign; K]);
+        for i in 0..K {
+            let xa = bitandnot_m256d(sign, v[i]);
+            let ym = fused_mul_add_m256d(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
+            let y = sub_m256d(ym, k(I_MAGIC));
+            let r = fused_mul_neg_add_m256d(y, k(I_DP1), xa);
+            let r = fused_mul_neg_add_m256d(y, k(I_DP2), r);
+            let r = fused_mul_neg_add_m256d(y, k(I_DP3), r);
+            let r2 = mul_m256d(r, r);
+            let horner = |at: usize| {
+                let mut acc = k(at + 5);
+                for m in (0..5).rev() {
+                    acc = fused_mul_add_m256d(acc, r2, k(at + m));
+                }
+                acc
+            };
+            let ps = fused_mul_add_m256d(mul_m256d(r, r2), horner(I_SIN), r);
+            let pc = fused_mul_add_m256d(
+                mul_m256d(r2, r2),
+                horner(I_COS),
+                fused_mul_add_m256d(k(I_HALF), r2, k(I_ONE)),
+            );
+            let q = cast_to_m256i_from_m256d(ym);
+            let bits = |i: m256i| cast_to_m256d_from_m256i(i);
+            // the quadrant's bit 0 in the sign bit: sine and cosine swapped
+            let odd = bits(shl_imm_u64_m256i::<63>(q));
+            let (sin1, cos1) = (
+                blend_varying_m256d(ps, pc, odd),
+                blend_varying_m256d(pc, ps, odd),
+            );
+            // bit 1 of the quadrant (of the quadrant + 1 for the cosine) in the sign bit
+            let sign_sin = bitand_m256d(bitxor_m256d(bits(shl_imm_u64_m256i::<62>(q)), v[i]), sign);
+            let q1 = add_i64_m256i(q, set_splat_i64_m256i(1));
+            let sign_cos = bitand_m256d(bits(shl_imm_u64_m256i::<62>(q1)), sign);
+            s[i] = bitxor_m256d(sin1, sign_sin);
+            c[i] = bitxor_m256d(cos1, sign_cos);
+        }
+        (s, c)
+    }
+
+    /// [`sin_cos4_n`] where some lane is out of range: register by register, the
+    /// polynomial, or [`sin_cos`](super::sin_cos) per lane for a register with a lane out of range.
+    #[cold]
+    #[inline(never)]
+    fn fallback<const K: usize>(v: [m256d; K]) -> ([m256d; K], [m256d; K]) {
+        let (mut s, mut c) = ([m256d::default(); K], [m256d::default(); K]);
+        for i in 0..K {
+            let x = v[i].to_array();
+            (s[i], c[i]) = if x.iter().all(|a| a.abs() < SIN_COS4_LIMIT) {
+                let ([si], [ci]) = sin_cos4_n([v[i]]);
+                (si, ci)
+            } else {
+                let (si, ci) = sin_cos_each(x);
+                (m256d::from_array(si), m256d::from_array(ci))
+            };
+        }
+        (s, c)
+    }
 }
 
 /// `[head, sin, cos]` as one array (for the constant table of [`sin_cos_lanes_with`]).
