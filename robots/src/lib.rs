@@ -27,6 +27,9 @@
 //! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// generated code compiles without warnings wherever it is included: an unused value or
+// import in it fails this crate's build
+#![deny(unused)]
 
 /// Directory holding the bundled URDFs and descriptions.
 pub const ROBOTS_DIR: &str = env!("CARGO_MANIFEST_DIR");
