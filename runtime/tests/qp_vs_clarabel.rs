@@ -157,10 +157,15 @@ fn polish<const N: usize>(c: &Case<N>, uc: &Vector<N>) -> Option<Vector<N>> {
 enum Reference<const N: usize> {
     Exact(Vector<N>),
     Raw(Vector<N>),
+    /// clarabel stopped at its iteration limit at a point that does not polish: the
+    /// active-set point must then satisfy the KKT conditions itself ([`polish`] of it
+    /// returns it), which for this strictly convex problem makes it the optimum.
+    Stalled,
 }
 
 /// clarabel on the same problem (tolerances 1e-10), its solution polished to the exact
-/// one where it can be ([`polish`]): `Some` when solved, `None` when primal infeasible;
+/// one where it can be ([`polish`]): `Some` when solved (or stopped at the iteration
+/// limit at a point that polishes to the KKT point), `None` when primal infeasible;
 /// panics on any other status.
 fn clarabel<const N: usize>(c: &Case<N>) -> Option<Reference<N>> {
     let m = c.rows.len();
@@ -206,6 +211,13 @@ fn clarabel<const N: usize>(c: &Case<N>) -> Option<Reference<N>> {
             Some(polish(c, &raw).map_or(Reference::Raw(raw), Reference::Exact))
         }
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
+        // stalled short of the 1e-10 gap (degenerate cases): its last point still gives
+        // the reference where the active set it identifies satisfies the KKT conditions;
+        // otherwise there is none (`Reference::Stalled`)
+        SolverStatus::MaxIterations => {
+            let raw = Vector::from_fn(|i, _| s.solution.x[i]);
+            Some(polish(c, &raw).map_or(Reference::Stalled, Reference::Exact))
+        }
         other => panic!("clarabel: {other:?}"),
     }
 }
@@ -245,6 +257,16 @@ fn check<const N: usize>(seed: u64, m: usize, with_limits: bool, feasible: bool)
                     );
                     let dev = (sol.u - u).norm();
                     assert!(dev <= 1e-4 * scale, "n = {N}, m = {m}, seed {seed}: deviation {dev:e}");
+                }
+                Reference::Stalled => {
+                    let kkt = polish(&c, &sol.u).unwrap_or_else(|| {
+                        panic!("n = {N}, m = {m}, seed {seed}: clarabel stalled and the active-set point is not a KKT point")
+                    });
+                    let dev = (sol.u - kkt).norm();
+                    assert!(
+                        dev <= 1e-8 * (1.0 + c.tau.norm()),
+                        "n = {N}, m = {m}, seed {seed}: deviation from its KKT point {dev:e}"
+                    );
                 }
             }
             // a warm start from a nearby problem's active set returns the same point
@@ -307,4 +329,11 @@ fn clarabel_off_the_optimal_active_set() {
             check::<5>(1354774824565935936, 55, with_limits, feasible);
         }
     }
+}
+
+/// A case (found by the property test) where clarabel reaches its iteration limit at the
+/// 1e-10 gap.
+#[test]
+fn clarabel_stalling_case() {
+    check::<9>(7833639617529594944, 13, false, true);
 }
