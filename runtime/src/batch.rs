@@ -361,28 +361,13 @@ impl F64x4 {
     /// with the arithmetic `A`, which the single-state functions use for every angle.
     #[inline(always)]
     pub fn sin_cos<A: Arith>(self) -> (Self, Self) {
-        #[cfg(all(
-            target_arch = "x86_64",
-            target_feature = "avx2",
-            target_feature = "fma"
-        ))]
-        {
-            let (s, c) = crate::math::avx2::sin_cos4(self.0);
-            (F64x4(s), F64x4(c))
-        }
-        #[cfg(not(all(
-            target_arch = "x86_64",
-            target_feature = "avx2",
-            target_feature = "fma"
-        )))]
-        {
-            let (s, c) = crate::math::sin_cos_lanes_with::<A, LANES>(self.to_array());
-            (Self::new(s), Self::new(c))
-        }
+        let ([s], [c]) = Self::sin_cos_n::<A, 1>([self]);
+        (s, c)
     }
 
-    /// [`F64x4::sin_cos`] of each of `x` (in a build for AVX2 and FMA with one range check
-    /// and one read of the constants' address for all).
+    /// [`F64x4::sin_cos`] of each of `x`: the lanes of [`crate::math::sin_cos_lanes_with`],
+    /// in a build for AVX2 and FMA [`crate::math`]'s AVX2 lanes with one range check and one
+    /// read of the constants' address for all.
     #[inline(always)]
     pub fn sin_cos_n<A: Arith, const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
         #[cfg(all(
@@ -402,7 +387,8 @@ impl F64x4 {
         {
             let (mut s, mut c) = ([Self::splat(0.0); K], [Self::splat(0.0); K]);
             for i in 0..K {
-                (s[i], c[i]) = x[i].sin_cos::<A>();
+                let (si, ci) = crate::math::sin_cos_lanes_with::<A, LANES>(x[i].to_array());
+                (s[i], c[i]) = (Self::new(si), Self::new(ci));
             }
             (s, c)
         }

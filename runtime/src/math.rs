@@ -140,38 +140,7 @@ pub fn sin_cos2_with<A: Arith>(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     }
 }
 
-// The constants of the sine and cosine lanes, with the digits they are published with
-// (Cephes, via Agner Fog's vector class library); they round to the same `f64`s as their
-// shortest forms.
-const MAGIC: f64 = 6755399441055744.0; // 1.5 · 2⁵²: x + MAGIC rounds x to an integer
-const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
-#[allow(clippy::excessive_precision)]
-const DP1: f64 = 7.853981554508209228515625E-1 * 2.0;
-#[allow(clippy::excessive_precision)]
-const DP2: f64 = 7.94662735614792836714E-9 * 2.0;
-#[allow(clippy::excessive_precision)]
-const DP3: f64 = 3.06161699786838294307E-17 * 2.0;
-#[allow(clippy::excessive_precision)]
-const SIN: [f64; 6] = [
-    -1.66666666666666307295E-1,
-    8.33333333332211858878E-3,
-    -1.98412698295895385996E-4,
-    2.75573136213857245213E-6,
-    -2.50507477628578072866E-8,
-    1.58962301576546568060E-10,
-];
-#[allow(clippy::excessive_precision)]
-const COS: [f64; 6] = [
-    4.16666666666665929218E-2,
-    -1.38888888888730564116E-3,
-    2.48015872888517045348E-5,
-    -2.75573141792967388112E-7,
-    2.08757008419747316778E-9,
-    -1.13585365213876817300E-11,
-];
-const SIGN: u64 = 1 << 63;
-const HEAD: [f64; 7] = [TWO_OVER_PI, MAGIC, DP1, DP2, DP3, -0.5, 1.0];
-// positions in the table: the head's entries, then SIN, then COS
+// positions in `SIN_COS_CONSTANTS`
 const I_TWO_OVER_PI: usize = 0;
 const I_MAGIC: usize = 1;
 const I_DP1: usize = 2;
@@ -179,11 +148,38 @@ const I_DP2: usize = 3;
 const I_DP3: usize = 4;
 const I_HALF: usize = 5;
 const I_ONE: usize = 6;
+/// The sine's polynomial, six coefficients from here.
 const I_SIN: usize = 7;
+/// The cosine's polynomial, six coefficients from here.
 const I_COS: usize = 13;
+const SIGN: u64 = 1 << 63;
 
-/// The constants of the sine and cosine lanes, in the order of the `I_` positions.
-const SIN_COS_CONSTANTS: [f64; 19] = concat_constants(HEAD, SIN, COS);
+/// The constants of the sine and cosine lanes, at the `I_` positions: 2/π; 1.5 · 2⁵²
+/// (`x + 1.5 · 2⁵²` rounds x to an integer); the three parts of π/2; −½ and 1; the sine's and
+/// the cosine's coefficients; with the digits they are published with (Cephes, via Agner
+/// Fog's vector class library), which round to the same `f64`s as their shortest forms.
+#[allow(clippy::excessive_precision)]
+const SIN_COS_CONSTANTS: [f64; 19] = [
+    core::f64::consts::FRAC_2_PI,
+    6755399441055744.0,
+    7.853981554508209228515625E-1 * 2.0,
+    7.94662735614792836714E-9 * 2.0,
+    3.06161699786838294307E-17 * 2.0,
+    -0.5,
+    1.0,
+    -1.66666666666666307295E-1,
+    8.33333333332211858878E-3,
+    -1.98412698295895385996E-4,
+    2.75573136213857245213E-6,
+    -2.50507477628578072866E-8,
+    1.58962301576546568060E-10,
+    4.16666666666665929218E-2,
+    -1.38888888888730564116E-3,
+    2.48015872888517045348E-5,
+    -2.75573141792967388112E-7,
+    2.08757008419747316778E-9,
+    -1.13585365213876817300E-11,
+];
 
 /// [`SIN_COS_CONSTANTS`] splat over four lanes, for lanes in AVX registers: read through
 /// [`Splats::opaque`] (or `black_box`), LLVM takes each as the memory operand of its
@@ -366,23 +362,6 @@ pub(crate) mod avx2 {
         }
         (s, c)
     }
-}
-
-/// `[head, sin, cos]` as one array (for the constant table of [`sin_cos_lanes_with`]).
-const fn concat_constants(head: [f64; 7], sin: [f64; 6], cos: [f64; 6]) -> [f64; 19] {
-    let mut t = [0.0; 19];
-    let mut j = 0;
-    while j < 19 {
-        t[j] = if j < 7 {
-            head[j]
-        } else if j < 13 {
-            sin[j - 7]
-        } else {
-            cos[j - 13]
-        };
-        j += 1;
-    }
-    t
 }
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU

@@ -218,10 +218,11 @@ impl<'a> FnEmitter<'a> {
                 ));
             }
         }
-        for group in angles.chunks(SIN_COS_LANES) {
-            if self.lanes.is_some() {
-                break;
-            }
+        // single-state code: the groups of `math::sin_cos4_with` / `sin_cos2_with`
+        for group in angles
+            .chunks(SIN_COS_LANES)
+            .filter(|_| self.lanes.is_none())
+        {
             // a last single angle beside a group of four: one scalar call, which overlaps
             // with the lanes (UR5 2–3 % faster than a padded pair); alone: a padded pair,
             // branch-free (the two-link M 21 → 16 ns)
@@ -258,16 +259,11 @@ impl<'a> FnEmitter<'a> {
         // entry `i` of the argument `arg`: of each of the four states in lanes mode
         let read = |arg: &'static str, i: u32| {
             let i = Literal::usize_unsuffixed(i as usize);
-            match &self.lanes {
-                Some(_) => {
-                    let a = lanes_of(arg);
-                    quote!(#a[#i])
-                }
-                None => {
-                    let a = format_ident!("{}", arg);
-                    quote!(#a[#i])
-                }
-            }
+            let a = match &self.lanes {
+                Some(_) => lanes_of(arg),
+                None => format_ident!("{}", arg),
+            };
+            quote!(#a[#i])
         };
         for &id in &live {
             match *self.graph.node(id) {
