@@ -63,6 +63,9 @@ pub struct FnEmitter<'a> {
     /// no faster: the compiler keeps a value loaded once in a register across its uses,
     /// and spills it.
     splats: RefCell<Vec<f64>>,
+    /// The type of that table (`Splats`, or `Splats32` for `F32x8` lanes), under the
+    /// runtime's `batch` module.
+    table: proc_macro2::Ident,
 }
 
 impl<'a> FnEmitter<'a> {
@@ -75,6 +78,7 @@ impl<'a> FnEmitter<'a> {
             arith: None,
             lanes: None,
             splats: RefCell::new(Vec::new()),
+            table: format_ident!("Splats"),
         }
     }
 
@@ -88,11 +92,13 @@ impl<'a> FnEmitter<'a> {
     /// Every value in the lanes of `lanes` (`elgen_runtime::batch::F64x4`): the vector
     /// arguments are arrays of four vectors (`q: &[Vector<N>; 4]`), each coordinate read
     /// as the lanes of the four states, parameters splat to all lanes, constants read from
-    /// a table of splats (`elgen_runtime::batch::Splats`), the
+    /// a table of splats (`elgen_runtime::batch::<table>`: `Splats`), the
     /// same operations in the same order as the single-state code (lane `k` is the
-    /// single-state function at state `k`, bit for bit). Needs [`Self::with_arith`].
-    pub fn with_lanes(mut self, lanes: TokenStream) -> Self {
+    /// single-state function at state `k`, bit for bit). `F32x8` lanes with the table
+    /// `Splats32` are the same code at eight states in `f32`. Needs [`Self::with_arith`].
+    pub fn with_lanes(mut self, lanes: TokenStream, table: &str) -> Self {
         self.lanes = Some(lanes);
+        self.table = format_ident!("{}", table);
         self
     }
 
@@ -403,8 +409,9 @@ impl<'a> FnEmitter<'a> {
                 let rt = &self.inputs.runtime;
                 let n = Literal::usize_unsuffixed(splats.len());
                 let values = splats.iter().map(|&c| lit(c));
+                let table = &self.table;
                 head.extend(quote! {
-                    static SPLATS: #rt::batch::Splats<#n> = #rt::batch::Splats::new([#(#values),*]);
+                    static SPLATS: #rt::batch::#table<#n> = #rt::batch::#table::new([#(#values),*]);
                     let k = SPLATS.opaque();
                 });
             }

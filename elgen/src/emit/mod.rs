@@ -40,8 +40,8 @@ pub struct EmitOptions {
     /// Emit `impl Default` with the description's parameter values.
     pub define_default: bool,
     /// Emit SIMD batched functions (`elgen_runtime::DynamicsBatch` over four states in
-    /// `F64x4` lanes) for straight-line models; otherwise (and in the rolled form) the
-    /// trait's provided methods evaluate the states in turn.
+    /// `F64x4` lanes and eight in `F32x8` lanes) for straight-line models; otherwise (and
+    /// in the rolled form) the trait's provided methods evaluate the states in turn.
     pub batch: bool,
 }
 
@@ -88,9 +88,9 @@ fn forward_dynamics_tokens(
 /// fingers), then the two triangular solves. `m` holds `M`'s entries row-major, `nle` the
 /// values of `C q̇ + G`; `tau` is the function's argument. A pivot that is not positive
 /// returns `DynamicsError::NotPositiveDefinite`, a non-finite result `NonFinite`.
-/// With `lanes` (the lane type, `elgen_runtime::batch::F64x4`) the values hold four
-/// states: no early return, each lane's pivots are checked into a mask and
-/// `batch::solutions` makes each lane's result.
+/// With `lanes` (the lane type, `elgen_runtime::batch::F64x4` or `F32x8`) the values hold
+/// the states of a batch: no early return, each lane's pivots are checked into a mask and
+/// the lane type's `solutions` makes each lane's result.
 fn cholesky_solve_tokens(
     n: usize,
     m: &[TokenStream],
@@ -187,11 +187,11 @@ fn cholesky_solve_tokens(
     }
     let xs = (0..n).map(x);
     let xs2 = (0..n).map(x);
-    if lanes.is_some() {
+    if let Some(lanes) = lanes {
         return quote! {
-            let positive: u8 = 0b1111;
+            let positive: u8 = #lanes::ALL;
             #out
-            #rt::batch::solutions(positive, [#(#xs),*], q)
+            #lanes::solutions(positive, [#(#xs),*], q)
         };
     }
     quote! {
@@ -516,10 +516,19 @@ pub fn dynamics_tokens_with(
     let dynamics_impl = dynamics_impl(&quote!(#rt), &ty, &n_lit, allow.clone(), bodies);
     let batch_impl = if unrolled && opts.batch {
         stage("emit batched functions");
-        let b = batch_methods(sd, &inputs, &rt, &ty, &n_lit, &ops);
-        kernels.extend(b.kernels);
-        methods.extend(b.methods);
-        b.implementation
+        let mut implementation = TokenStream::new();
+        for kind in &LANE_KINDS {
+            let b = batch_methods(sd, &inputs, &rt, &ty, &n_lit, &ops, kind);
+            kernels.extend(b.kernels);
+            methods.extend(b.methods);
+            implementation.extend(b.implementation);
+        }
+        quote! {
+            impl #rt::DynamicsBatch<#n_lit> for #ty {
+                const SIMD: bool = true;
+                #implementation
+            }
+        }
     } else {
         quote!(impl #rt::DynamicsBatch<#n_lit> for #ty {})
     };
@@ -544,17 +553,46 @@ pub fn dynamics_tokens_with(
 }
 
 /// The SIMD implementation of `DynamicsBatch` of a straight-line model: its kernels,
-/// inherent `<name>_with` methods and the trait impl.
+/// inherent `<name>_with` methods and the trait impl's methods.
 struct BatchMethods {
     kernels: TokenStream,
     methods: TokenStream,
     implementation: TokenStream,
 }
 
-/// `M`, `τ`, `C q̇ + G` and forward dynamics at four states in `elgen_runtime::batch::F64x4`
-/// lanes ([`FnEmitter::with_lanes`]), each dispatched exactly when its single-state method
-/// is (the same [`dispatch::cost`]), so that lane `k` runs the single-state call's
-/// arithmetic and rounds as it does.
+/// The lanes of one set of batched methods.
+struct LaneKind {
+    /// The lane type under the runtime's `batch` module.
+    ty: &'static str,
+    /// Its table of constants (`FnEmitter::with_lanes`).
+    table: &'static str,
+    /// The states per call, a constant of the runtime's `batch` module.
+    count: &'static str,
+    /// The methods' suffix after `_batch`.
+    suffix: &'static str,
+}
+
+/// Four states in `f64` and eight in `f32`.
+const LANE_KINDS: [LaneKind; 2] = [
+    LaneKind {
+        ty: "F64x4",
+        table: "Splats",
+        count: "LANES",
+        suffix: "",
+    },
+    LaneKind {
+        ty: "F32x8",
+        table: "Splats32",
+        count: "LANES_F32",
+        suffix: "_f32",
+    },
+];
+
+/// `M`, `τ`, `C q̇ + G` and forward dynamics at the states of a batch in the lanes of
+/// `kind` ([`FnEmitter::with_lanes`]), each dispatched exactly when its single-state
+/// method is (the same [`dispatch::cost`]): in `F64x4` lanes lane `k` runs the
+/// single-state call's arithmetic and rounds as it does; in `F32x8` lanes the same
+/// operations in `f32`.
 fn batch_methods(
     sd: &SymbolicDynamics,
     inputs: &Inputs,
@@ -562,23 +600,28 @@ fn batch_methods(
     ty: &proc_macro2::Ident,
     n_lit: &proc_macro2::Literal,
     ops: &dyn Fn(&str) -> usize,
+    kind: &LaneKind,
 ) -> BatchMethods {
     let n = sd.dof;
     // each body names the lane type `L` (a local alias) to keep the emitted code short
     let lanes = quote!(L);
-    let emit = |roots: &[crate::sym::Id], args: &[&str]| {
-        let (body, vals) = FnEmitter::new(&sd.graph, inputs)
+    let lane_ty = format_ident!("{}", kind.ty);
+    let count = format_ident!("{}", kind.count);
+    let emitter = || {
+        FnEmitter::new(&sd.graph, inputs)
             .with_arith(quote!(A))
-            .with_lanes(lanes.clone())
-            .emit(roots, args);
-        (quote!(type L = #rt::batch::F64x4; #body), vals)
+            .with_lanes(lanes.clone(), kind.table)
+    };
+    let emit = |roots: &[crate::sym::Id], args: &[&str]| {
+        let (body, vals) = emitter().emit(roots, args);
+        (quote!(type L = #rt::batch::#lane_ty; #body), vals)
     };
     let vec_n = quote!(#rt::Vector<#n_lit>);
     let mat_n = quote!(#rt::Matrix<#n_lit>);
-    let states = quote!([#vec_n; #rt::batch::LANES]);
+    let states = quote!([#vec_n; #rt::batch::#count]);
     let arg = |name: &str| dispatch::Param::by_ref(name, states.clone());
     // the outputs of `M`, `τ`, `C q̇ + G`: each group of four entries written into the
-    // result (`batch::put4`) as soon as its last entry is computed
+    // result (`put4` of the lane type) as soon as its last entry is computed
     let into = |roots: &[crate::sym::Id], args: &[&str], out: &TokenStream| {
         let groups: Vec<Vec<usize>> = (0..roots.len())
             .collect::<Vec<_>>()
@@ -589,22 +632,19 @@ fn batch_methods(
             let at = |j: usize| proc_macro2::Literal::usize_unsuffixed(4 * g + j);
             if vals.len() == 4 {
                 let e = at(0);
-                return quote!(#rt::batch::put4(&mut out, #e, [#(#vals),*]););
+                return quote!(L::put4(&mut out, #e, [#(#vals),*]););
             }
             let mut st = TokenStream::new();
             for (j, v) in vals.iter().enumerate() {
                 let e = at(j);
-                st.extend(quote!(#rt::batch::put1(&mut out, #e, #v);));
+                st.extend(quote!(L::put1(&mut out, #e, #v);));
             }
             st
         };
-        let body = FnEmitter::new(&sd.graph, inputs)
-            .with_arith(quote!(A))
-            .with_lanes(lanes.clone())
-            .emit_groups(roots, args, &groups, &put);
+        let body = emitter().emit_groups(roots, args, &groups, &put);
         quote!({
-            type L = #rt::batch::F64x4;
-            let mut out = [<#out>::zeros(); #rt::batch::LANES];
+            type L = #rt::batch::#lane_ty;
+            let mut out = [<#out>::zeros(); L::LANES];
             #body
             out
         })
@@ -621,51 +661,48 @@ fn batch_methods(
     let rtt = quote!(#rt);
     let mut kernels = TokenStream::new();
     let mut methods = TokenStream::new();
-    let mut wrap = |name: &str, of: &str, params: &[dispatch::Param], ret: TokenStream, body| {
-        let m = dispatch::method(&rtt, ty, name, params, &ret, body, ops(of));
+    let name = |base: &str| format!("{base}_batch{}", kind.suffix);
+    let mut wrap = |base: &str, params: &[dispatch::Param], ret: TokenStream, body| {
+        let m = dispatch::method(&rtt, ty, &name(base), params, &ret, body, ops(base));
         kernels.extend(m.kernel);
         methods.extend(m.method);
         m.call
     };
-    let m = wrap(
-        "mass_matrix_batch",
-        "mass_matrix",
-        &[arg("q")],
-        quote!([#mat_n; #rt::batch::LANES]),
-        m,
-    );
+    let matrices = quote!([#mat_n; #rt::batch::#count]);
+    let m = wrap("mass_matrix", &[arg("q")], matrices.clone(), m);
     let tau = wrap(
-        "inverse_dynamics_batch",
         "inverse_dynamics",
         &[arg("q"), arg("qd"), arg("qdd")],
         states.clone(),
         tau,
     );
     let nle = wrap(
-        "nonlinear_effects_batch",
         "nonlinear_effects",
         &[arg("q"), arg("qd")],
         states.clone(),
         nle,
     );
     let results = quote!(
-        [::core::result::Result<#vec_n, #rt::DynamicsError>; #rt::batch::LANES]
+        [::core::result::Result<#vec_n, #rt::DynamicsError>; #rt::batch::#count]
     );
     let fdyn = wrap(
-        "forward_dynamics_batch",
         "forward_dynamics",
         &[arg("q"), arg("qd"), arg("tau")],
         results.clone(),
         fdyn,
     );
+    let [m_name, tau_name, nle_name, fdyn_name] = [
+        "mass_matrix",
+        "inverse_dynamics",
+        "nonlinear_effects",
+        "forward_dynamics",
+    ]
+    .map(|b| format_ident!("{}", name(b)));
     let implementation = quote! {
-        impl #rt::DynamicsBatch<#n_lit> for #ty {
-            const SIMD: bool = true;
-            fn mass_matrix_batch(&self, q: &#states) -> [#mat_n; #rt::batch::LANES] #m
-            fn inverse_dynamics_batch(&self, q: &#states, qd: &#states, qdd: &#states) -> #states #tau
-            fn nonlinear_effects_batch(&self, q: &#states, qd: &#states) -> #states #nle
-            fn forward_dynamics_batch(&self, q: &#states, qd: &#states, tau: &#states) -> #results #fdyn
-        }
+        fn #m_name(&self, q: &#states) -> #matrices #m
+        fn #tau_name(&self, q: &#states, qd: &#states, qdd: &#states) -> #states #tau
+        fn #nle_name(&self, q: &#states, qd: &#states) -> #states #nle
+        fn #fdyn_name(&self, q: &#states, qd: &#states, tau: &#states) -> #results #fdyn
     };
     BatchMethods {
         kernels,

@@ -1,5 +1,6 @@
 //! Many states per call: [`DynamicsBatch`] evaluates `M`, `τ`, `C q̇ + G` and forward
-//! dynamics at [`LANES`] states at once.
+//! dynamics at [`LANES`] states at once in `f64`, or at [`LANES_F32`] states in `f32`
+//! ([`F32x8`]).
 //!
 //! Generated straight-line models implement it with their own code run on [`F64x4`]
 //! values: every intermediate of the single-state function holds the four states' values
@@ -35,12 +36,17 @@
 //! **Arguments and results.** A batched function gathers each argument once
 //! ([`F64x4::gather_all`], 4 × 4 transposes), computes all its polynomial sines and
 //! cosines in one [`F64x4::sin_cos_n`], and writes each group of four outputs into its
-//! result as soon as the group is computed ([`put4`], [`put1`]).
+//! result as soon as the group is computed ([`F64x4::put4`], [`F64x4::put1`]).
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::isa::Arith;
 use crate::{Dynamics, DynamicsError, Matrix, Vector};
+
+mod f32x8;
+mod sin_cos_f32;
+pub use f32x8::{F32x8, Splats32, LANES_F32};
+pub use sin_cos_f32::{sin_cos_lanes as sin_cos_lanes_f32, SIN_COS_F32_LIMIT};
 
 /// States per batched call.
 pub const LANES: usize = 4;
@@ -524,7 +530,7 @@ impl Neg for F64x4 {
 }
 
 /// The outputs of a batched function, written entry by entry from the lanes
-/// ([`put4`], [`put1`]): the entries of a matrix in column-major order, as
+/// ([`F64x4::put4`], [`F64x4::put1`]): the entries of a matrix in column-major order, as
 /// `nalgebra` stores them.
 pub trait Entries {
     /// The entries as a slice.
@@ -539,60 +545,69 @@ impl<const R: usize, const C: usize> Entries for nalgebra::SMatrix<f64, R, C> {
     }
 }
 
-/// Entries `e .. e + 4` of the four outputs: entry `e + j` of output `k` is lane `k` of
-/// `v[j]`, by one 4 × 4 transpose and four stores of four values. Generated code calls
-/// it with literal offsets, group after group, into the function's result, so that the
-/// compiler writes the result in place (a loop over the groups of an array of values
-/// builds the result in a temporary and copies it: 2 KB per call for an 8-joint `M`).
-#[inline(always)]
-pub fn put4<T: Entries>(out: &mut [T; LANES], e: usize, v: [F64x4; LANES]) {
-    let t = repr::transpose([v[0].0, v[1].0, v[2].0, v[3].0]);
-    for (o, t) in out.iter_mut().zip(t) {
-        o.entries()[e..e + LANES].copy_from_slice(&repr::array(t));
+/// Writing results from lanes.
+impl F64x4 {
+    /// States per call.
+    pub const LANES: usize = LANES;
+
+    /// Every lane's bit of a lane mask ([`F64x4::positive`]).
+    pub const ALL: u8 = 0b1111;
+
+    /// Entries `e .. e + 4` of the four outputs: entry `e + j` of output `k` is lane `k` of
+    /// `v[j]`, by one 4 × 4 transpose and four stores of four values. Generated code calls
+    /// it with literal offsets, group after group, into the function's result, so that the
+    /// compiler writes the result in place (a loop over the groups of an array of values
+    /// builds the result in a temporary and copies it: 2 KB per call for an 8-joint `M`).
+    #[inline(always)]
+    pub fn put4<T: Entries>(out: &mut [T; LANES], e: usize, v: [F64x4; LANES]) {
+        let t = repr::transpose([v[0].0, v[1].0, v[2].0, v[3].0]);
+        for (o, t) in out.iter_mut().zip(t) {
+            o.entries()[e..e + LANES].copy_from_slice(&repr::array(t));
+        }
+    }
+
+    /// Entry `e` of the four outputs: lane `k` of `x` into output `k`.
+    #[inline(always)]
+    pub fn put1<T: Entries>(out: &mut [T; LANES], e: usize, x: F64x4) {
+        for (o, x) in out.iter_mut().zip(x.to_array()) {
+            o.entries()[e] = x;
+        }
+    }
+
+    /// The four vectors whose entry `i` is lane `k` of `v[i]`.
+    #[inline(always)]
+    pub fn vectors<const N: usize>(v: [F64x4; N]) -> [Vector<N>; LANES] {
+        let mut out = [Vector::<N>::zeros(); LANES];
+        let groups = v.chunks_exact(LANES);
+        let rest = groups.remainder();
+        for (g, x) in groups.enumerate() {
+            Self::put4(&mut out, LANES * g, [x[0], x[1], x[2], x[3]]);
+        }
+        for (r, &x) in rest.iter().enumerate() {
+            Self::put1(&mut out, N - rest.len() + r, x);
+        }
+        out
+    }
+
+    /// The forward-dynamics results of a batched Cholesky solve: lane `k` of `qdd` where bit
+    /// `k` of `positive` says every pivot was positive and the lane is finite;
+    /// `NotPositiveDefinite` (at `q[k]`) where a pivot was not, `NonFinite` otherwise.
+    #[inline(always)]
+    pub fn solutions<const N: usize>(
+        positive: u8,
+        qdd: [F64x4; N],
+        q: &[Vector<N>; LANES],
+    ) -> [Result<Vector<N>, DynamicsError>; LANES] {
+        let finite = qdd.iter().fold(0b1111, |m, x| m & x.finite());
+        let [a, b, c, d] = Self::vectors(qdd);
+        if positive & finite == 0b1111 {
+            return [Ok(a), Ok(b), Ok(c), Ok(d)];
+        }
+        failures(positive, finite, [a, b, c, d], q)
     }
 }
 
-/// Entry `e` of the four outputs: lane `k` of `x` into output `k`.
-#[inline(always)]
-pub fn put1<T: Entries>(out: &mut [T; LANES], e: usize, x: F64x4) {
-    for (o, x) in out.iter_mut().zip(x.to_array()) {
-        o.entries()[e] = x;
-    }
-}
-
-/// The four vectors whose entry `i` is lane `k` of `v[i]`.
-#[inline(always)]
-pub fn vectors<const N: usize>(v: [F64x4; N]) -> [Vector<N>; LANES] {
-    let mut out = [Vector::<N>::zeros(); LANES];
-    let groups = v.chunks_exact(LANES);
-    let rest = groups.remainder();
-    for (g, x) in groups.enumerate() {
-        put4(&mut out, LANES * g, [x[0], x[1], x[2], x[3]]);
-    }
-    for (r, &x) in rest.iter().enumerate() {
-        put1(&mut out, N - rest.len() + r, x);
-    }
-    out
-}
-
-/// The forward-dynamics results of a batched Cholesky solve: lane `k` of `qdd` where bit
-/// `k` of `positive` says every pivot was positive and the lane is finite;
-/// `NotPositiveDefinite` (at `q[k]`) where a pivot was not, `NonFinite` otherwise.
-#[inline(always)]
-pub fn solutions<const N: usize>(
-    positive: u8,
-    qdd: [F64x4; N],
-    q: &[Vector<N>; LANES],
-) -> [Result<Vector<N>, DynamicsError>; LANES] {
-    let finite = qdd.iter().fold(0b1111, |m, x| m & x.finite());
-    let [a, b, c, d] = vectors(qdd);
-    if positive & finite == 0b1111 {
-        return [Ok(a), Ok(b), Ok(c), Ok(d)];
-    }
-    failures(positive, finite, [a, b, c, d], q)
-}
-
-/// [`solutions`] where a lane failed (out of line: building the errors is many times
+/// [`F64x4::solutions`] where a lane failed (out of line: building the errors is many times
 /// the cost of the solve, and it is never taken along a simulation).
 #[cold]
 #[inline(never)]
@@ -658,6 +673,43 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
         qd: &[Vector<N>; LANES],
         tau: &[Vector<N>; LANES],
     ) -> [Result<Vector<N>, DynamicsError>; LANES] {
+        core::array::from_fn(|k| self.forward_dynamics(&q[k], &qd[k], &tau[k]))
+    }
+
+    /// `M(q)` at eight configurations in `f32` arithmetic ([`F32x8`]; generated
+    /// straight-line models), otherwise the single-state method at each in turn.
+    fn mass_matrix_batch_f32(&self, q: &[Vector<N>; LANES_F32]) -> [Matrix<N>; LANES_F32] {
+        core::array::from_fn(|k| self.mass_matrix(&q[k]))
+    }
+
+    /// `τ` at eight states in `f32` arithmetic ([`Self::mass_matrix_batch_f32`]).
+    fn inverse_dynamics_batch_f32(
+        &self,
+        q: &[Vector<N>; LANES_F32],
+        qd: &[Vector<N>; LANES_F32],
+        qdd: &[Vector<N>; LANES_F32],
+    ) -> [Vector<N>; LANES_F32] {
+        core::array::from_fn(|k| self.inverse_dynamics(&q[k], &qd[k], &qdd[k]))
+    }
+
+    /// `C(q, q̇) q̇ + G(q)` at eight states in `f32` arithmetic
+    /// ([`Self::mass_matrix_batch_f32`]).
+    fn nonlinear_effects_batch_f32(
+        &self,
+        q: &[Vector<N>; LANES_F32],
+        qd: &[Vector<N>; LANES_F32],
+    ) -> [Vector<N>; LANES_F32] {
+        core::array::from_fn(|k| self.nonlinear_effects(&q[k], &qd[k]))
+    }
+
+    /// `q̈` at eight states in `f32` arithmetic ([`Self::mass_matrix_batch_f32`]), each
+    /// lane its own result; the error of the solve grows with the condition number of `M`.
+    fn forward_dynamics_batch_f32(
+        &self,
+        q: &[Vector<N>; LANES_F32],
+        qd: &[Vector<N>; LANES_F32],
+        tau: &[Vector<N>; LANES_F32],
+    ) -> [Result<Vector<N>, DynamicsError>; LANES_F32] {
         core::array::from_fn(|k| self.forward_dynamics(&q[k], &qd[k], &tau[k]))
     }
 
@@ -848,10 +900,10 @@ mod tests {
         // 9 and 6 entries: two groups of four and one left over, one group and two
         let x = |e: usize| F64x4::new(core::array::from_fn(|k| (10 * e + k) as f64));
         let mut m = [Matrix::<3>::zeros(); LANES];
-        put4(&mut m, 0, [x(0), x(1), x(2), x(3)]);
-        put4(&mut m, 4, [x(4), x(5), x(6), x(7)]);
-        put1(&mut m, 8, x(8));
-        let v = vectors::<6>(core::array::from_fn(x));
+        F64x4::put4(&mut m, 0, [x(0), x(1), x(2), x(3)]);
+        F64x4::put4(&mut m, 4, [x(4), x(5), x(6), x(7)]);
+        F64x4::put1(&mut m, 8, x(8));
+        let v = F64x4::vectors::<6>(core::array::from_fn(x));
         for (k, (m, v)) in m.iter().zip(&v).enumerate() {
             for j in 0..3 {
                 for i in 0..3 {
@@ -870,20 +922,20 @@ mod tests {
             F64x4::new([1.0, 2.0, 3.0, 4.0]),
             F64x4::new([5.0, 6.0, 7.0, 8.0]),
         ];
-        let vs = vectors(v);
+        let vs = F64x4::vectors(v);
         assert_eq!(vs[2], Vector::<2>::new(3.0, 7.0));
         // column-major: entry (i, j) at 2 j + i
         let mut m = [Matrix::<2>::zeros(); LANES];
-        put4(&mut m, 0, [v[0], v[1], v[1], v[0]]);
+        F64x4::put4(&mut m, 0, [v[0], v[1], v[1], v[0]]);
         assert_eq!(m[1], Matrix::<2>::new(2.0, 6.0, 6.0, 2.0));
         let q = [Vector::<2>::zeros(); LANES];
-        let r = solutions(0b1011, v, &q);
+        let r = F64x4::solutions(0b1011, v, &q);
         assert_eq!(r[0], Ok(Vector::<2>::new(1.0, 5.0)));
         assert!(matches!(
             r[2],
             Err(DynamicsError::NotPositiveDefinite { .. })
         ));
-        let r = solutions(0b1111, [F64x4::new([1.0, f64::NAN, 0.0, 0.0]), v[0]], &q);
+        let r = F64x4::solutions(0b1111, [F64x4::new([1.0, f64::NAN, 0.0, 0.0]), v[0]], &q);
         assert!(matches!(r[1], Err(DynamicsError::NonFinite { .. })));
         assert_eq!(r[0], Ok(Vector::<2>::new(1.0, 1.0)));
         let inf = [f64::INFINITY, -f64::INFINITY, f64::NAN, -0.0];

@@ -1,0 +1,692 @@
+//! Eight states per call in `f32` lanes: [`F32x8`], the lane type of the
+//! `*_batch_f32` methods of [`super::DynamicsBatch`].
+//!
+//! A generated function run on [`F32x8`] values is the single-state function's
+//! arithmetic in `f32` at [`LANES_F32`] states: twice the states of an [`F64x4`] per
+//! register, for callers that need throughput more than the last digits (sampling-based
+//! MPC, reinforcement-learning rollouts, Monte-Carlo checks). Arguments and results stay
+//! `f64` vectors and matrices: the arguments are rounded to `f32` once, when gathered
+//! ([`F32x8::gather_all`]), and the results widened when written ([`F32x8::put4`]).
+//!
+//! **Accuracy.** Every operation rounds to `f32` (unit roundoff `u = 2⁻²⁴ ≈ 6·10⁻⁸`), the
+//! sines and cosines are within 2 ulp of `f32` of the sine and cosine of the rounded
+//! angle ([`F32x8::sin_cos_n`]), and the parameters and constants are rounded to `f32`.
+//! An output computed by `n` operations from terms of magnitude up to `s` is then within
+//! about `n · u · s` of the `f64` function's; `robots/tests/batch.rs` checks each output
+//! within `2⁻¹²` (2.4·10⁻⁴) of its scale for `M`, `τ` and `C q̇ + G` and, for forward
+//! dynamics, within `2⁻¹²` times the condition number of `M`, which amplifies the error
+//! of the solve (measured figures in docs/performance.md, "Many states per call").
+//!
+//! **Registers.** As [`F64x4`]: one AVX register (`__m256`) in a build that targets AVX,
+//! two SSE registers (`__m128`) in a default x86-64 build, eight `f32` elsewhere.
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+use super::sin_cos_f32::sin_cos_lanes;
+use super::{F64x4, LANES};
+use crate::isa::Arith;
+use crate::{DynamicsError, Vector};
+
+/// States per call of the `f32` batched functions.
+pub const LANES_F32: usize = 8;
+
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+mod repr {
+    use safe_arch::*;
+
+    pub type Repr = m256;
+
+    #[inline(always)]
+    pub fn new(x: [f32; 8]) -> Repr {
+        m256::from_array(x)
+    }
+    #[inline(always)]
+    pub fn splat(x: f32) -> Repr {
+        set_splat_m256(x)
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f32; 8] {
+        r.to_array()
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        add_m256(a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        sub_m256(a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        mul_m256(a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        div_m256(a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        sqrt_m256(a)
+    }
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        bitxor_m256(a, set_splat_m256(-0.0))
+    }
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        #[cfg(target_feature = "fma")]
+        {
+            fused_mul_add_m256(a, b, c)
+        }
+        #[cfg(not(target_feature = "fma"))]
+        {
+            add_m256(mul_m256(a, b), c)
+        }
+    }
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        let gt = cmp_op_mask_m256::<{ cmp_op!(GreaterThanOrdered) }>(a, zeroed_m256());
+        move_mask_m256(gt) as u8
+    }
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        let abs = bitandnot_m256(set_splat_m256(-0.0), a);
+        let lt =
+            cmp_op_mask_m256::<{ cmp_op!(LessThanOrdered) }>(abs, set_splat_m256(f32::INFINITY));
+        move_mask_m256(lt) as u8
+    }
+    /// Lanes 0–3 and 4–7 widened to `f64`.
+    #[inline(always)]
+    pub fn widen(a: Repr) -> [m256d; 2] {
+        [
+            convert_to_m256d_from_m128(cast_to_m128_from_m256(a)),
+            convert_to_m256d_from_m128(extract_m128_from_m256::<1>(a)),
+        ]
+    }
+    /// The lanes of `lo` and then of `hi`, rounded to `f32`.
+    #[inline(always)]
+    pub fn narrow(lo: m256d, hi: m256d) -> Repr {
+        set_m128_m256(
+            convert_to_m128_from_m256d(hi),
+            convert_to_m128_from_m256d(lo),
+        )
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
+mod repr {
+    use safe_arch::*;
+
+    pub type Repr = [m128; 2];
+
+    #[inline(always)]
+    fn pair(f: impl Fn(m128, m128) -> m128, a: Repr, b: Repr) -> Repr {
+        [f(a[0], b[0]), f(a[1], b[1])]
+    }
+    #[inline(always)]
+    pub fn new(x: [f32; 8]) -> Repr {
+        [
+            m128::from_array([x[0], x[1], x[2], x[3]]),
+            m128::from_array([x[4], x[5], x[6], x[7]]),
+        ]
+    }
+    #[inline(always)]
+    pub fn splat(x: f32) -> Repr {
+        [set_splat_m128(x); 2]
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f32; 8] {
+        let ([a, b, c, d], [e, f, g, h]) = (r[0].to_array(), r[1].to_array());
+        [a, b, c, d, e, f, g, h]
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        pair(add_m128, a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        pair(sub_m128, a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        pair(mul_m128, a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        pair(div_m128, a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        a.map(sqrt_m128)
+    }
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        a.map(|x| bitxor_m128(x, set_splat_m128(-0.0)))
+    }
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        add(mul(a, b), c)
+    }
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        let gt = |x| move_mask_m128(cmp_gt_mask_m128(x, zeroed_m128())) as u8;
+        gt(a[0]) | gt(a[1]) << 4
+    }
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        let lt = |x| {
+            let abs = bitandnot_m128(set_splat_m128(-0.0), x);
+            move_mask_m128(cmp_lt_mask_m128(abs, set_splat_m128(f32::INFINITY))) as u8
+        };
+        lt(a[0]) | lt(a[1]) << 4
+    }
+    /// Lanes 0–3 and 4–7 widened to `f64`.
+    #[inline(always)]
+    pub fn widen(a: Repr) -> [[m128d; 2]; 2] {
+        let w = |x: m128| {
+            [
+                convert_to_m128d_from_lower2_m128(x),
+                convert_to_m128d_from_lower2_m128(move_high_low_m128(x, x)),
+            ]
+        };
+        [w(a[0]), w(a[1])]
+    }
+    /// The lanes of `lo` and then of `hi`, rounded to `f32`.
+    #[inline(always)]
+    pub fn narrow(lo: [m128d; 2], hi: [m128d; 2]) -> Repr {
+        let n = |x: [m128d; 2]| {
+            move_low_high_m128(
+                convert_to_m128_from_m128d(x[0]),
+                convert_to_m128_from_m128d(x[1]),
+            )
+        };
+        [n(lo), n(hi)]
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod repr {
+    pub type Repr = [f32; 8];
+
+    #[inline(always)]
+    fn zip(f: impl Fn(f32, f32) -> f32, a: Repr, b: Repr) -> Repr {
+        core::array::from_fn(|k| f(a[k], b[k]))
+    }
+    #[inline(always)]
+    pub fn new(x: [f32; 8]) -> Repr {
+        x
+    }
+    #[inline(always)]
+    pub fn splat(x: f32) -> Repr {
+        [x; 8]
+    }
+    #[inline(always)]
+    pub fn array(r: Repr) -> [f32; 8] {
+        r
+    }
+    #[inline(always)]
+    pub fn add(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a + b, a, b)
+    }
+    #[inline(always)]
+    pub fn sub(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a - b, a, b)
+    }
+    #[inline(always)]
+    pub fn mul(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a * b, a, b)
+    }
+    #[inline(always)]
+    pub fn div(a: Repr, b: Repr) -> Repr {
+        zip(|a, b| a / b, a, b)
+    }
+    #[inline(always)]
+    pub fn sqrt(a: Repr) -> Repr {
+        a.map(f32::sqrt)
+    }
+    #[inline(always)]
+    pub fn neg(a: Repr) -> Repr {
+        a.map(|x| -x)
+    }
+    #[inline(always)]
+    pub fn fma_build(a: Repr, b: Repr, c: Repr) -> Repr {
+        core::array::from_fn(|k| super::fma_build(a[k], b[k], c[k]))
+    }
+    #[inline(always)]
+    pub fn positive(a: Repr) -> u8 {
+        (0..8).fold(0, |m, k| m | ((a[k] > 0.0) as u8) << k)
+    }
+    #[inline(always)]
+    pub fn finite(a: Repr) -> u8 {
+        (0..8).fold(0, |m, k| m | (a[k].is_finite() as u8) << k)
+    }
+    #[inline(always)]
+    pub fn widen(a: Repr) -> [[f64; 4]; 2] {
+        [
+            core::array::from_fn(|k| f64::from(a[k])),
+            core::array::from_fn(|k| f64::from(a[4 + k])),
+        ]
+    }
+    #[inline(always)]
+    pub fn narrow(lo: [f64; 4], hi: [f64; 4]) -> Repr {
+        core::array::from_fn(|k| {
+            if k < 4 {
+                lo[k] as f32
+            } else {
+                hi[k - 4] as f32
+            }
+        })
+    }
+}
+
+/// `a·b + c` in `f32` as the build computes [`crate::math::fma`]: one rounding where
+/// the build targets FMA, two otherwise.
+#[inline(always)]
+fn fma_build(a: f32, b: f32, c: f32) -> f32 {
+    #[cfg(target_feature = "fma")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        a * b + c
+    }
+}
+
+/// `a·b + c` in `f32` with the arithmetic `A`.
+#[inline(always)]
+pub(super) fn fma32<A: Arith>(a: f32, b: f32, c: f32) -> f32 {
+    if A::FUSED {
+        a.mul_add(b, c)
+    } else {
+        fma_build(a, b, c)
+    }
+}
+
+/// Eight `f32` lanes: one value of a generated function at [`LANES_F32`] states.
+#[derive(Clone, Copy)]
+pub struct F32x8(repr::Repr);
+
+impl core::fmt::Debug for F32x8 {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_tuple("F32x8").field(&self.to_array()).finish()
+    }
+}
+
+impl PartialEq for F32x8 {
+    fn eq(&self, o: &Self) -> bool {
+        self.to_array() == o.to_array()
+    }
+}
+
+/// The states of one call.
+type States<const N: usize> = [Vector<N>; LANES_F32];
+
+impl F32x8 {
+    /// States per call.
+    pub const LANES: usize = LANES_F32;
+
+    /// Every lane's bit of a lane mask ([`F32x8::positive`]).
+    pub const ALL: u8 = 0xff;
+
+    /// The lanes `x`.
+    #[inline(always)]
+    pub fn new(x: [f32; LANES_F32]) -> Self {
+        F32x8(repr::new(x))
+    }
+
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; LANES_F32] {
+        repr::array(self.0)
+    }
+
+    /// `x` rounded to `f32` in every lane (generated code splats its `f64` parameters).
+    #[inline(always)]
+    pub fn splat(x: f64) -> Self {
+        F32x8(repr::splat(x as f32))
+    }
+
+    /// The lanes of `lo` and then of `hi`, each rounded to `f32`.
+    #[inline(always)]
+    pub fn narrow(lo: F64x4, hi: F64x4) -> Self {
+        F32x8(repr::narrow(lo.0, hi.0))
+    }
+
+    /// Lanes 0–3 and 4–7 as `f64` (exactly).
+    #[inline(always)]
+    pub fn widen(self) -> [F64x4; 2] {
+        let [lo, hi] = repr::widen(self.0);
+        [F64x4(lo), F64x4(hi)]
+    }
+
+    /// Entry `i` of each of the eight vectors `v`, rounded to `f32`.
+    #[inline(always)]
+    pub fn gather<const N: usize>(v: &States<N>, i: usize) -> Self {
+        let (lo, hi) = halves(v);
+        Self::narrow(F64x4::gather(lo, i), F64x4::gather(hi, i))
+    }
+
+    /// Every entry of the eight vectors `v`, rounded to `f32`: entry `i` of the result is
+    /// [`F32x8::gather`]`(v, i)`, by [`F64x4::gather_all`] of each half of the states.
+    #[inline(always)]
+    pub fn gather_all<const N: usize>(v: &States<N>) -> [Self; N] {
+        let (lo, hi) = halves(v);
+        let (lo, hi) = (F64x4::gather_all(lo), F64x4::gather_all(hi));
+        let mut out = [Self::splat(0.0); N];
+        for i in 0..N {
+            out[i] = Self::narrow(lo[i], hi[i]);
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> Self {
+        Self::new(self.to_array().map(f))
+    }
+
+    /// `a·b + c` per lane with the arithmetic `A` (one rounding for
+    /// [`crate::isa::Fused`], the build's for [`crate::isa::Portable`]).
+    #[inline(always)]
+    pub fn fma<A: Arith>(a: Self, b: Self, c: Self) -> Self {
+        if A::FUSED {
+            let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
+            Self::new(core::array::from_fn(|k| a[k].mul_add(b[k], c[k])))
+        } else {
+            F32x8(repr::fma_build(a.0, b.0, c.0))
+        }
+    }
+
+    /// Sines and cosines of each lane of each of `x` ([`super::sin_cos_lanes_f32`]; in a build for
+    /// AVX2 and FMA the same operations written with the vector instructions, since LLVM
+    /// kept the plain lanes of several registers in a loop through memory).
+    #[inline(always)]
+    pub fn sin_cos_n<A: Arith, const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            target_feature = "fma"
+        ))]
+        if let Some((s, c)) = super::sin_cos_f32::avx2::sin_cos_n(x.map(|v| v.0)) {
+            return (s.map(F32x8), c.map(F32x8));
+        }
+        let (mut s, mut c) = ([Self::splat(0.0); K], [Self::splat(0.0); K]);
+        for i in 0..K {
+            let (si, ci) = sin_cos_lanes::<A, LANES_F32>(x[i].to_array());
+            (s[i], c[i]) = (Self::new(si), Self::new(ci));
+        }
+        (s, c)
+    }
+
+    /// `f32::sin` of each lane.
+    #[inline(always)]
+    pub fn sin(self) -> Self {
+        self.map(f32::sin)
+    }
+
+    /// `f32::cos` of each lane.
+    #[inline(always)]
+    pub fn cos(self) -> Self {
+        self.map(f32::cos)
+    }
+
+    /// Tangent of each lane.
+    #[inline(always)]
+    pub fn tan(self) -> Self {
+        self.map(f32::tan)
+    }
+
+    /// `eˣ` of each lane.
+    #[inline(always)]
+    pub fn exp(self) -> Self {
+        self.map(f32::exp)
+    }
+
+    /// Natural logarithm of each lane.
+    #[inline(always)]
+    pub fn ln(self) -> Self {
+        self.map(f32::ln)
+    }
+
+    /// Square root of each lane (correctly rounded).
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        F32x8(repr::sqrt(self.0))
+    }
+
+    /// Each lane to the integer power `n`.
+    #[inline(always)]
+    pub fn powi(self, n: i32) -> Self {
+        self.map(|x| x.powi(n))
+    }
+
+    /// Bit `k` set where lane `k` is greater than zero (false for NaN).
+    #[inline(always)]
+    pub fn positive(self) -> u8 {
+        repr::positive(self.0)
+    }
+
+    /// Bit `k` set where lane `k` is finite.
+    #[inline(always)]
+    pub fn finite(self) -> u8 {
+        repr::finite(self.0)
+    }
+
+    /// Entries `e .. e + 4` of the eight outputs, widened to `f64`: entry `e + j` of
+    /// output `k` is lane `k` of `v[j]` ([`F64x4::put4`] of each half of the outputs).
+    #[inline(always)]
+    pub fn put4<T: super::Entries>(out: &mut [T; LANES_F32], e: usize, v: [Self; 4]) {
+        // (no array `map`: LLVM left its closure calls out of line)
+        let [[a0, a1], [b0, b1], [c0, c1], [d0, d1]] =
+            [v[0].widen(), v[1].widen(), v[2].widen(), v[3].widen()];
+        let (lo, hi) = halves_mut(out);
+        F64x4::put4(lo, e, [a0, b0, c0, d0]);
+        F64x4::put4(hi, e, [a1, b1, c1, d1]);
+    }
+
+    /// Entry `e` of the eight outputs: lane `k` of `x` into output `k`.
+    #[inline(always)]
+    pub fn put1<T: super::Entries>(out: &mut [T; LANES_F32], e: usize, x: Self) {
+        for (o, x) in out.iter_mut().zip(x.to_array()) {
+            o.entries()[e] = f64::from(x);
+        }
+    }
+
+    /// The forward-dynamics results of a batched Cholesky solve, as
+    /// [`F64x4::solutions`] for each half of the lanes.
+    #[inline(always)]
+    pub fn solutions<const N: usize>(
+        positive: u8,
+        qdd: [Self; N],
+        q: &States<N>,
+    ) -> [Result<Vector<N>, DynamicsError>; LANES_F32] {
+        let (mut wlo, mut whi) = ([F64x4::splat(0.0); N], [F64x4::splat(0.0); N]);
+        for i in 0..N {
+            [wlo[i], whi[i]] = qdd[i].widen();
+        }
+        let (lo, hi) = halves(q);
+        let a = F64x4::solutions(positive & 0xf, wlo, lo);
+        let b = F64x4::solutions(positive >> 4, whi, hi);
+        let [a0, a1, a2, a3] = a;
+        let [b0, b1, b2, b3] = b;
+        [a0, a1, a2, a3, b0, b1, b2, b3]
+    }
+}
+
+/// The first and the last four states.
+#[inline(always)]
+fn halves<T>(v: &[T; LANES_F32]) -> (&[T; LANES], &[T; LANES]) {
+    let (lo, hi) = v.split_at(LANES);
+    (lo.try_into().unwrap(), hi.try_into().unwrap())
+}
+
+/// The first and the last four outputs.
+#[inline(always)]
+fn halves_mut<T>(v: &mut [T; LANES_F32]) -> (&mut [T; LANES], &mut [T; LANES]) {
+    let (lo, hi) = v.split_at_mut(LANES);
+    (lo.try_into().unwrap(), hi.try_into().unwrap())
+}
+
+/// The constants of an `f32` batched function, each rounded to `f32` and splat over the
+/// [`LANES_F32`], aligned for a vector load, read as [`super::Splats`] are.
+#[repr(C, align(32))]
+pub struct Splats32<const K: usize>([[f32; LANES_F32]; K]);
+
+impl<const K: usize> Splats32<K> {
+    /// The table of `c`, each rounded to `f32` and splat.
+    pub const fn new(c: [f64; K]) -> Self {
+        let mut t = [[0.0; LANES_F32]; K];
+        let mut i = 0;
+        while i < K {
+            t[i] = [c[i] as f32; LANES_F32];
+            i += 1;
+        }
+        Splats32(t)
+    }
+
+    /// The table, opaque to the compiler where the build targets AVX
+    /// ([`super::Splats::opaque`]).
+    #[inline(always)]
+    pub fn opaque(&self) -> &Self {
+        #[cfg(target_feature = "avx")]
+        {
+            core::hint::black_box(self)
+        }
+        #[cfg(not(target_feature = "avx"))]
+        {
+            self
+        }
+    }
+
+    /// Constant `i` in every lane.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> F32x8 {
+        F32x8::new(self.0[i])
+    }
+
+    /// Constant `i` in every lane, as an array.
+    #[inline(always)]
+    #[allow(dead_code)] // read by the AVX2 sines and cosines only
+    pub(super) fn lanes(&self, i: usize) -> &[f32; LANES_F32] {
+        &self.0[i]
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident) => {
+        impl $tr for F32x8 {
+            type Output = F32x8;
+            #[inline(always)]
+            fn $f(self, o: F32x8) -> F32x8 {
+                F32x8(repr::$f(self.0, o.0))
+            }
+        }
+    };
+}
+lane_op!(Add, add);
+lane_op!(Sub, sub);
+lane_op!(Mul, mul);
+lane_op!(Div, div);
+
+impl Neg for F32x8 {
+    type Output = F32x8;
+    #[inline(always)]
+    fn neg(self) -> F32x8 {
+        F32x8(repr::neg(self.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::isa::{Fused, Portable};
+    use crate::Matrix;
+
+    #[test]
+    fn lanes_are_the_scalar_operations() {
+        let a = F32x8::new([1.5, -2.0, 0.25, 3.0, 7.0, -0.5, 1e-3, 9.0]);
+        let b = F32x8::new([0.5, 4.0, -8.0, 1e-3, 2.0, 3.0, -4.0, 0.125]);
+        let (x, y) = (a.to_array(), b.to_array());
+        for k in 0..LANES_F32 {
+            assert_eq!((a + b).to_array()[k], x[k] + y[k]);
+            assert_eq!((a - b).to_array()[k], x[k] - y[k]);
+            assert_eq!((a * b).to_array()[k], x[k] * y[k]);
+            assert_eq!((a / b).to_array()[k], x[k] / y[k]);
+            assert_eq!((-a).to_array()[k], -x[k]);
+            assert_eq!(
+                F32x8::fma::<Fused>(a, b, a).to_array()[k],
+                x[k].mul_add(y[k], x[k])
+            );
+            assert_eq!(
+                F32x8::fma::<Portable>(a, b, a).to_array()[k],
+                fma_build(x[k], y[k], x[k])
+            );
+        }
+        assert_eq!(
+            F32x8::new([1.0, 0.0, -1.0, f32::NAN, 2.0, 3.0, 0.0, 4.0]).positive(),
+            0b1011_0001
+        );
+        let odd = [
+            f32::INFINITY,
+            1.0,
+            f32::NAN,
+            -0.0,
+            1.0,
+            -f32::INFINITY,
+            3e38,
+            0.0,
+        ];
+        assert_eq!(F32x8::new(odd).finite(), 0b1101_1010);
+        // widening is exact, narrowing rounds to nearest
+        let lo = F64x4::new([0.1, -2.0, 1e-40, 3.0]);
+        let hi = F64x4::new([1.0 + 1e-9, 5.0, -0.3, 1e10]);
+        let n = F32x8::narrow(lo, hi);
+        let expect: Vec<f32> = [lo.to_array(), hi.to_array()]
+            .concat()
+            .iter()
+            .map(|&x| x as f32)
+            .collect();
+        assert_eq!(n.to_array().to_vec(), expect);
+        let [wl, wh] = n.widen();
+        let back: Vec<f32> = [wl.to_array(), wh.to_array()]
+            .concat()
+            .iter()
+            .map(|&x| x as f32)
+            .collect();
+        assert_eq!(back, expect);
+        assert_eq!(F32x8::splat(0.1).to_array(), [0.1f32; 8]);
+    }
+
+    #[test]
+    fn gathered_and_put_entries_are_lane_k() {
+        let v: States<6> =
+            core::array::from_fn(|k| Vector::from_fn(|i, _| (10 * i + k) as f64 * 0.37 - 9.0));
+        let all = F32x8::gather_all(&v);
+        for (i, x) in all.iter().enumerate() {
+            assert_eq!(*x, F32x8::gather(&v, i));
+            for (lane, v) in x.to_array().iter().zip(&v) {
+                assert_eq!(*lane, v[i] as f32);
+            }
+        }
+        let mut m = [Matrix::<3>::zeros(); LANES_F32];
+        let e = |e: usize| F32x8::new(core::array::from_fn(|k| (10 * e + k) as f32));
+        F32x8::put4(&mut m, 0, [e(0), e(1), e(2), e(3)]);
+        F32x8::put4(&mut m, 4, [e(4), e(5), e(6), e(7)]);
+        F32x8::put1(&mut m, 8, e(8));
+        for (k, m) in m.iter().enumerate() {
+            for j in 0..3 {
+                for i in 0..3 {
+                    assert_eq!(m[(i, j)], (10 * (3 * j + i) + k) as f64);
+                }
+            }
+        }
+        let q = [Vector::<2>::zeros(); LANES_F32];
+        let r = F32x8::solutions(0b1111_0111, [e(1), e(2)], &q);
+        assert_eq!(r[5], Ok(Vector::<2>::new(15.0, 25.0)));
+        assert!(matches!(
+            r[3],
+            Err(DynamicsError::NotPositiveDefinite { .. })
+        ));
+        assert_eq!(r.iter().filter(|r| r.is_ok()).count(), 7);
+    }
+}
