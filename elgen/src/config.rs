@@ -180,11 +180,12 @@ impl Config {
     }
 
     /// Also generate SIMD batched dynamics (default false): `M`, `τ`, `C q̇ + G` and
-    /// forward dynamics at four states per call in SIMD lanes, bit-identical to the
-    /// single-state calls (`elgen_runtime::DynamicsBatch`; docs/performance.md, "Many
-    /// states per call"). Every model implements the trait; without this option (and in
-    /// the rolled form) it evaluates the states in turn. For the UR5 the batched functions
-    /// make the generated code 1.4× and its release compile time 2.5× as large.
+    /// forward dynamics at four states per call in `f64` SIMD lanes, bit-identical to the
+    /// single-state calls, and at eight states per call in `f32` lanes, within `f32`
+    /// rounding (`elgen_runtime::DynamicsBatch`; docs/performance.md, "Many states per
+    /// call"). Every model implements the trait; without this option (and in the rolled
+    /// form) it evaluates the states in turn. For the UR5 the batched functions make the
+    /// generated code 1.9× and its release compile time 4.5× as large.
     pub fn batch(&mut self, on: bool) -> &mut Self {
         self.batch = on;
         self

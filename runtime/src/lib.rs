@@ -13,7 +13,7 @@
 //!   barriers, the test oracle of the runtime's own tests (the model generated from
 //!   `robots/two_link.urdf` runs the same scenarios in `elgen-tests`).
 //! - [`DynamicsBatch`]: `M`, `τ`, `C q̇ + G` and forward dynamics at four states per call
-//!   ([`batch`]; SIMD lanes in generated code).
+//!   in `f64`, or eight in `f32` ([`batch`]; SIMD lanes in generated code).
 //! - [`isa`]: generated functions run compiled for AVX2 and FMA where the CPU has them.
 //!
 //! No `unsafe` outside [`isa`] (`deny(unsafe_code)`; [`isa`] holds the one block, the call

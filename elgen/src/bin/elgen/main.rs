@@ -149,8 +149,9 @@ struct GenerateArgs {
     /// from 17 coordinates on).
     #[arg(long, value_enum, default_value = "auto")]
     form: FormArg,
-    /// Also generate SIMD batched dynamics: four states per call in SIMD lanes
-    /// (`DynamicsBatch`; the UR5: 1.4× the generated code, 2.5× its compile time).
+    /// Also generate SIMD batched dynamics: four states per call in f64 SIMD lanes and
+    /// eight in f32 (`DynamicsBatch`; the UR5: 1.9× the generated code, 4.5× its compile
+    /// time).
     #[arg(long)]
     batch: bool,
 }
