@@ -146,3 +146,44 @@ fn failing_f32_lanes_fail_alone() {
         assert!(out[2].is_err() && out[3].is_err(), "{mode:?}: {out:?}");
     });
 }
+
+/// The `f32` slice methods over lengths that are and are not multiples of eight: each
+/// entry is the batch's lane for that state.
+#[test]
+fn many_f32_covers_any_length() {
+    let model = Ur5::default();
+    let _guard = MODE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rng = Rng(11);
+    for len in [0, 1, 7, 8, 9, 17] {
+        let q: Vec<Vector<6>> = (0..len).map(|_| rng.vector(3.0)).collect();
+        let qd: Vec<Vector<6>> = (0..len).map(|_| rng.vector(2.0)).collect();
+        let qdd: Vec<Vector<6>> = (0..len).map(|_| rng.vector(2.0)).collect();
+        let tau: Vec<Vector<6>> = (0..len)
+            .map(|i| model.inverse_dynamics(&q[i], &qd[i], &qdd[i]))
+            .collect();
+        let mut m = vec![elgen_runtime::Matrix::<6>::from_element(f64::NAN); len];
+        let mut t = vec![Vector::<6>::from_element(f64::NAN); len];
+        let mut nle = vec![Vector::<6>::from_element(f64::NAN); len];
+        let mut fd = vec![Ok(Vector::<6>::from_element(f64::NAN)); len];
+        model.mass_matrix_many_f32(&q, &mut m);
+        model.inverse_dynamics_many_f32(&q, &qd, &qdd, &mut t);
+        model.nonlinear_effects_many_f32(&q, &qd, &mut nle);
+        model.forward_dynamics_many_f32(&q, &qd, &tau, &mut fd);
+        for i in 0..len {
+            // the batch with state i in lane 0 (a lane's value does not depend on the
+            // others)
+            let one = |v: &Vec<Vector<6>>| [v[i]; LANES_F32];
+            assert_eq!(
+                m[i],
+                model.mass_matrix_batch_f32(&one(&q))[0],
+                "M, len {len}, {i}"
+            );
+            let b = model.inverse_dynamics_batch_f32(&one(&q), &one(&qd), &one(&qdd));
+            assert_eq!(t[i], b[0], "τ, len {len}, {i}");
+            let b = model.nonlinear_effects_batch_f32(&one(&q), &one(&qd));
+            assert_eq!(nle[i], b[0], "C q̇ + G, len {len}, {i}");
+            let b = model.forward_dynamics_batch_f32(&one(&q), &one(&qd), &one(&tau));
+            assert_eq!(fd[i], b[0], "q̈, len {len}, {i}");
+        }
+    }
+}

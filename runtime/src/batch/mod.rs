@@ -718,12 +718,9 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
     /// # Panics
     /// If `out` and `q` differ in length.
     fn mass_matrix_many(&self, q: &[Vector<N>], out: &mut [Matrix<N>]) {
-        assert_eq!(
-            q.len(),
-            out.len(),
-            "mass_matrix_many: q and out differ in length"
-        );
-        for_lanes(out, |i| [&q[i]], |[q]| self.mass_matrix_batch(q));
+        for_lanes("mass_matrix_many", out, [q], |[q]| {
+            self.mass_matrix_batch(q)
+        });
     }
 
     /// [`Self::inverse_dynamics_batch`] over slices of equal length.
@@ -737,16 +734,9 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
         qdd: &[Vector<N>],
         out: &mut [Vector<N>],
     ) {
-        let n = out.len();
-        assert!(
-            q.len() == n && qd.len() == n && qdd.len() == n,
-            "inverse_dynamics_many: slices differ in length"
-        );
-        for_lanes(
-            out,
-            |i| [&q[i], &qd[i], &qdd[i]],
-            |[q, qd, qdd]| self.inverse_dynamics_batch(q, qd, qdd),
-        );
+        for_lanes("inverse_dynamics_many", out, [q, qd, qdd], |[q, qd, qdd]| {
+            self.inverse_dynamics_batch(q, qd, qdd)
+        });
     }
 
     /// [`Self::nonlinear_effects_batch`] over slices of equal length.
@@ -754,16 +744,9 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
     /// # Panics
     /// If the slices differ in length.
     fn nonlinear_effects_many(&self, q: &[Vector<N>], qd: &[Vector<N>], out: &mut [Vector<N>]) {
-        let n = out.len();
-        assert!(
-            q.len() == n && qd.len() == n,
-            "nonlinear_effects_many: slices differ in length"
-        );
-        for_lanes(
-            out,
-            |i| [&q[i], &qd[i]],
-            |[q, qd]| self.nonlinear_effects_batch(q, qd),
-        );
+        for_lanes("nonlinear_effects_many", out, [q, qd], |[q, qd]| {
+            self.nonlinear_effects_batch(q, qd)
+        });
     }
 
     /// [`Self::forward_dynamics_batch`] over slices of equal length.
@@ -777,39 +760,98 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
         tau: &[Vector<N>],
         out: &mut [Result<Vector<N>, DynamicsError>],
     ) {
-        let n = out.len();
-        assert!(
-            q.len() == n && qd.len() == n && tau.len() == n,
-            "forward_dynamics_many: slices differ in length"
-        );
+        for_lanes("forward_dynamics_many", out, [q, qd, tau], |[q, qd, tau]| {
+            self.forward_dynamics_batch(q, qd, tau)
+        });
+    }
+
+    /// [`Self::mass_matrix_batch_f32`] over a slice: `out[i] = M(q[i])` in `f32`.
+    ///
+    /// # Panics
+    /// If `out` and `q` differ in length.
+    fn mass_matrix_many_f32(&self, q: &[Vector<N>], out: &mut [Matrix<N>]) {
+        for_lanes("mass_matrix_many_f32", out, [q], |[q]| {
+            self.mass_matrix_batch_f32(q)
+        });
+    }
+
+    /// [`Self::inverse_dynamics_batch_f32`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn inverse_dynamics_many_f32(
+        &self,
+        q: &[Vector<N>],
+        qd: &[Vector<N>],
+        qdd: &[Vector<N>],
+        out: &mut [Vector<N>],
+    ) {
         for_lanes(
+            "inverse_dynamics_many_f32",
             out,
-            |i| [&q[i], &qd[i], &tau[i]],
-            |[q, qd, tau]| self.forward_dynamics_batch(q, qd, tau),
+            [q, qd, qdd],
+            |[q, qd, qdd]| self.inverse_dynamics_batch_f32(q, qd, qdd),
+        );
+    }
+
+    /// [`Self::nonlinear_effects_batch_f32`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn nonlinear_effects_many_f32(&self, q: &[Vector<N>], qd: &[Vector<N>], out: &mut [Vector<N>]) {
+        for_lanes("nonlinear_effects_many_f32", out, [q, qd], |[q, qd]| {
+            self.nonlinear_effects_batch_f32(q, qd)
+        });
+    }
+
+    /// [`Self::forward_dynamics_batch_f32`] over slices of equal length.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    fn forward_dynamics_many_f32(
+        &self,
+        q: &[Vector<N>],
+        qd: &[Vector<N>],
+        tau: &[Vector<N>],
+        out: &mut [Result<Vector<N>, DynamicsError>],
+    ) {
+        for_lanes(
+            "forward_dynamics_many_f32",
+            out,
+            [q, qd, tau],
+            |[q, qd, tau]| self.forward_dynamics_batch_f32(q, qd, tau),
         );
     }
 }
 
-/// Fill `out` four entries at a time with `f` of the inputs `arg(i)` gathered into
-/// groups of [`LANES`]; a last partial group repeats its last state in the unused lanes.
-fn for_lanes<'a, const K: usize, const N: usize, T>(
+/// Fill `out` `L` entries at a time with `f` of the slices `args` gathered into groups of
+/// `L` states; a last partial group repeats its last state in the unused lanes.
+///
+/// # Panics
+/// If a slice of `args` and `out` differ in length (`what` names the method).
+fn for_lanes<const L: usize, const K: usize, const N: usize, T>(
+    what: &str,
     out: &mut [T],
-    arg: impl Fn(usize) -> [&'a Vector<N>; K],
-    f: impl Fn([&[Vector<N>; LANES]; K]) -> [T; LANES],
+    args: [&[Vector<N>]; K],
+    f: impl Fn([&[Vector<N>; L]; K]) -> [T; L],
 ) {
     let n = out.len();
+    assert!(
+        args.iter().all(|a| a.len() == n),
+        "{what}: slices differ in length"
+    );
     let mut start = 0;
     while start < n {
-        let lanes: [[Vector<N>; K]; LANES] =
-            core::array::from_fn(|k| arg((start + k).min(n - 1)).map(|v| *v));
-        let inputs: [[Vector<N>; LANES]; K] = core::array::from_fn(|a| lanes.map(|l| l[a]));
-        let refs: [&[Vector<N>; LANES]; K] = core::array::from_fn(|a| &inputs[a]);
+        let lanes: [[Vector<N>; K]; L] =
+            core::array::from_fn(|k| args.map(|a| a[(start + k).min(n - 1)]));
+        let inputs: [[Vector<N>; L]; K] = core::array::from_fn(|a| lanes.map(|l| l[a]));
+        let refs: [&[Vector<N>; L]; K] = core::array::from_fn(|a| &inputs[a]);
         for (k, r) in f(refs).into_iter().enumerate() {
             if start + k < n {
                 out[start + k] = r;
             }
         }
-        start += LANES;
+        start += L;
     }
 }
 
