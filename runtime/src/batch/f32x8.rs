@@ -12,10 +12,10 @@
 //! sines and cosines are within 2 ulp of `f32` of the sine and cosine of the rounded
 //! angle ([`F32x8::sin_cos_n`]), and the parameters and constants are rounded to `f32`.
 //! An output computed by `n` operations from terms of magnitude up to `s` is then within
-//! about `n · u · s` of the `f64` function's; `robots/tests/batch.rs` checks each output
-//! within `2⁻¹²` (2.4·10⁻⁴) of its scale for `M`, `τ` and `C q̇ + G` and, for forward
-//! dynamics, within `2⁻¹²` times the condition number of `M`, which amplifies the error
-//! of the solve (measured figures in docs/performance.md, "Many states per call").
+//! about `n · u · s` of the `f64` function's; `robots/tests/batch_f32.rs` checks `M`, `τ`
+//! and `C q̇ + G` within `2⁻¹⁶` (256 `u`) of each output's scale and forward dynamics
+//! within `2⁻¹⁶` of the perturbation bound of the solve, which the condition number of
+//! `M` amplifies (measured figures in docs/performance.md, "Many states per call").
 //!
 //! **Registers.** As [`F64x4`]: one AVX register (`__m256`) in a build that targets AVX,
 //! two SSE registers (`__m128`) in a default x86-64 build, eight `f32` elsewhere.

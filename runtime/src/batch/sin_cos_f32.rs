@@ -12,8 +12,10 @@ use super::f32x8::fma32;
 use super::f32x8::Splats32;
 use crate::isa::Arith;
 
-/// Beyond this |x| (or for a NaN) [`sin_cos_lanes`] computes a group in `f64`: the
-/// three-part π/2 of the reduction keeps `x − y·π/2` exact to 2⁻²⁴ for |y| < 2¹².
+/// Beyond this |x| (or for a NaN) [`sin_cos_lanes`] computes a group in `f64`: below it
+/// the quadrant `y` is under 2¹², where the products of `y` with the first two parts of
+/// π/2 (8 and 11 significant bits) are exact, so the reduction loses nothing without FMA
+/// either.
 pub const SIN_COS_F32_LIMIT: f32 = 6000.0;
 
 const TWO_OVER_PI: f32 = core::f32::consts::FRAC_2_PI;
