@@ -7,7 +7,9 @@
 
 use std::sync::Mutex;
 
-use elgen_robots::{CartPole, Panda, Panda7, Panda9, Pendulum, TwoLink, TwoLinkLagrangian, Ur5};
+use elgen_robots::{
+    CartPole, Panda, Panda7, Panda9, Pendulum, TwoLink, TwoLinkExplicit, TwoLinkLagrangian, Ur5,
+};
 use elgen_runtime::batch::LANES_F32;
 use elgen_runtime::isa::{self, Mode};
 use elgen_runtime::{Dynamics, DynamicsBatch, DynamicsError, Vector};
@@ -94,6 +96,7 @@ fn generated_f32_batches_agree_with_f64_to_f32_rounding() {
     within_f32_rounding("pendulum", &Pendulum::default());
     within_f32_rounding("cart_pole", &CartPole::default());
     within_f32_rounding("two_link_lagrangian", &TwoLinkLagrangian::default());
+    within_f32_rounding("two_link_explicit", &TwoLinkExplicit::default());
 }
 
 /// Models without SIMD batches run the provided loop: the `f64` single-state values.
