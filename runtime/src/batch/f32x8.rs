@@ -20,8 +20,6 @@
 //! **Registers.** As [`F64x4`]: one AVX register (`__m256`) in a build that targets AVX,
 //! two SSE registers (`__m128`) in a default x86-64 build, eight `f32` elsewhere.
 
-use core::ops::{Add, Div, Mul, Neg, Sub};
-
 use super::sin_cos_f32::sin_cos_lanes;
 use super::{F64x4, LANES};
 use crate::isa::Arith;
@@ -61,17 +59,7 @@ pub(super) fn fma32<A: Arith>(a: f32, b: f32, c: f32) -> f32 {
 #[derive(Clone, Copy)]
 pub struct F32x8(repr::Repr);
 
-impl core::fmt::Debug for F32x8 {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_tuple("F32x8").field(&self.to_array()).finish()
-    }
-}
-
-impl PartialEq for F32x8 {
-    fn eq(&self, o: &Self) -> bool {
-        self.to_array() == o.to_array()
-    }
-}
+lane_type!(F32x8, f32, LANES_F32);
 
 /// The states of one call.
 type States<const N: usize> = [Vector<N>; LANES_F32];
@@ -82,18 +70,6 @@ impl F32x8 {
 
     /// Every lane's bit of a lane mask ([`F32x8::positive`]).
     pub const ALL: u8 = 0xff;
-
-    /// The lanes `x`.
-    #[inline(always)]
-    pub fn new(x: [f32; LANES_F32]) -> Self {
-        F32x8(repr::new(x))
-    }
-
-    /// The lanes as an array.
-    #[inline(always)]
-    pub fn to_array(self) -> [f32; LANES_F32] {
-        repr::array(self.0)
-    }
 
     /// `x` rounded to `f32` in every lane (generated code splats its `f64` parameters).
     #[inline(always)]
@@ -134,11 +110,6 @@ impl F32x8 {
         out
     }
 
-    #[inline(always)]
-    fn map(self, f: impl Fn(f32) -> f32) -> Self {
-        Self::new(self.to_array().map(f))
-    }
-
     /// `a·b + c` per lane with the arithmetic `A` (one rounding for
     /// [`crate::isa::Fused`], the build's for [`crate::isa::Portable`]).
     #[inline(always)]
@@ -170,60 +141,6 @@ impl F32x8 {
             (s[i], c[i]) = (Self::new(si), Self::new(ci));
         }
         (s, c)
-    }
-
-    /// `f32::sin` of each lane.
-    #[inline(always)]
-    pub fn sin(self) -> Self {
-        self.map(f32::sin)
-    }
-
-    /// `f32::cos` of each lane.
-    #[inline(always)]
-    pub fn cos(self) -> Self {
-        self.map(f32::cos)
-    }
-
-    /// Tangent of each lane.
-    #[inline(always)]
-    pub fn tan(self) -> Self {
-        self.map(f32::tan)
-    }
-
-    /// `eˣ` of each lane.
-    #[inline(always)]
-    pub fn exp(self) -> Self {
-        self.map(f32::exp)
-    }
-
-    /// Natural logarithm of each lane.
-    #[inline(always)]
-    pub fn ln(self) -> Self {
-        self.map(f32::ln)
-    }
-
-    /// Square root of each lane (correctly rounded).
-    #[inline(always)]
-    pub fn sqrt(self) -> Self {
-        F32x8(repr::sqrt(self.0))
-    }
-
-    /// Each lane to the integer power `n`.
-    #[inline(always)]
-    pub fn powi(self, n: i32) -> Self {
-        self.map(|x| x.powi(n))
-    }
-
-    /// Bit `k` set where lane `k` is greater than zero (false for NaN).
-    #[inline(always)]
-    pub fn positive(self) -> u8 {
-        repr::positive(self.0)
-    }
-
-    /// Bit `k` set where lane `k` is finite.
-    #[inline(always)]
-    pub fn finite(self) -> u8 {
-        repr::finite(self.0)
     }
 
     /// Entries `e .. e + 4` of the eight outputs, widened to `f64`: entry `e + j` of
@@ -323,30 +240,6 @@ impl<const K: usize> Splats32<K> {
     #[allow(dead_code)] // read by the AVX2 sines and cosines only
     pub(super) fn lanes(&self, i: usize) -> &[f32; LANES_F32] {
         &self.0[i]
-    }
-}
-
-macro_rules! lane_op {
-    ($tr:ident, $f:ident) => {
-        impl $tr for F32x8 {
-            type Output = F32x8;
-            #[inline(always)]
-            fn $f(self, o: F32x8) -> F32x8 {
-                F32x8(repr::$f(self.0, o.0))
-            }
-        }
-    };
-}
-lane_op!(Add, add);
-lane_op!(Sub, sub);
-lane_op!(Mul, mul);
-lane_op!(Div, div);
-
-impl Neg for F32x8 {
-    type Output = F32x8;
-    #[inline(always)]
-    fn neg(self) -> F32x8 {
-        F32x8(repr::neg(self.0))
     }
 }
 

@@ -38,51 +38,146 @@
 //! cosines in one [`F64x4::sin_cos_n`], and writes each group of four outputs into its
 //! result as soon as the group is computed ([`F64x4::put4`], [`F64x4::put1`]).
 
-use core::ops::{Add, Div, Mul, Neg, Sub};
-
 use crate::isa::Arith;
-use crate::{Dynamics, DynamicsError, Matrix, Vector};
+use crate::{DynamicsError, Vector};
 
-mod f32x8;
-mod sin_cos_f32;
+pub use dynamics::DynamicsBatch;
 pub use f32x8::{F32x8, Splats32, LANES_F32};
 pub use sin_cos_f32::{sin_cos_lanes as sin_cos_lanes_f32, SIN_COS_F32_LIMIT};
 
 /// States per batched call.
 pub const LANES: usize = 4;
 
+mod dynamics;
 mod repr;
+
+/// What both lane types ([`F64x4`], [`F32x8`]) have in common, over their own `repr`
+/// module (resolved where the macro is used): `Debug`, `PartialEq` (lane by lane), the
+/// arithmetic operators, the lanes as an array, and the per-lane functions generated
+/// code calls.
+macro_rules! lane_type {
+    ($ty:ident, $f:ident, $n:expr) => {
+        impl core::fmt::Debug for $ty {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.debug_tuple(stringify!($ty)).field(&self.to_array()).finish()
+            }
+        }
+
+        impl PartialEq for $ty {
+            fn eq(&self, o: &Self) -> bool {
+                self.to_array() == o.to_array()
+            }
+        }
+
+        lane_type!(@op $ty, Add, add);
+        lane_type!(@op $ty, Sub, sub);
+        lane_type!(@op $ty, Mul, mul);
+        lane_type!(@op $ty, Div, div);
+
+        impl core::ops::Neg for $ty {
+            type Output = $ty;
+            #[inline(always)]
+            fn neg(self) -> $ty {
+                $ty(repr::neg(self.0))
+            }
+        }
+
+        impl $ty {
+            /// The lanes `x`.
+            #[inline(always)]
+            pub fn new(x: [$f; $n]) -> Self {
+                $ty(repr::new(x))
+            }
+
+            /// The lanes as an array.
+            #[inline(always)]
+            pub fn to_array(self) -> [$f; $n] {
+                repr::array(self.0)
+            }
+
+            #[inline(always)]
+            fn map(self, f: impl Fn($f) -> $f) -> Self {
+                Self::new(self.to_array().map(f))
+            }
+
+            /// The sine of each lane (the standard library's).
+            #[inline(always)]
+            pub fn sin(self) -> Self {
+                self.map($f::sin)
+            }
+
+            /// The cosine of each lane (the standard library's).
+            #[inline(always)]
+            pub fn cos(self) -> Self {
+                self.map($f::cos)
+            }
+
+            /// Tangent of each lane.
+            #[inline(always)]
+            pub fn tan(self) -> Self {
+                self.map($f::tan)
+            }
+
+            /// `eˣ` of each lane.
+            #[inline(always)]
+            pub fn exp(self) -> Self {
+                self.map($f::exp)
+            }
+
+            /// Natural logarithm of each lane.
+            #[inline(always)]
+            pub fn ln(self) -> Self {
+                self.map($f::ln)
+            }
+
+            /// Square root of each lane (correctly rounded).
+            #[inline(always)]
+            pub fn sqrt(self) -> Self {
+                $ty(repr::sqrt(self.0))
+            }
+
+            /// Each lane to the integer power `n`.
+            #[inline(always)]
+            pub fn powi(self, n: i32) -> Self {
+                self.map(|x| x.powi(n))
+            }
+
+            /// Bit `k` set where lane `k` is greater than zero (false for NaN).
+            #[inline(always)]
+            pub fn positive(self) -> u8 {
+                repr::positive(self.0)
+            }
+
+            /// Bit `k` set where lane `k` is finite.
+            #[inline(always)]
+            pub fn finite(self) -> u8 {
+                repr::finite(self.0)
+            }
+        }
+    };
+    (@op $ty:ident, $tr:ident, $m:ident) => {
+        impl core::ops::$tr for $ty {
+            type Output = $ty;
+            #[inline(always)]
+            fn $m(self, o: $ty) -> $ty {
+                $ty(repr::$m(self.0, o.0))
+            }
+        }
+    };
+}
+
+// after `lane_type!`, which it uses
+mod f32x8;
+mod sin_cos_f32;
 
 /// Four `f64` lanes: one value of a generated function at [`LANES`] states (SIMD
 /// registers, see the module documentation).
 #[derive(Clone, Copy)]
 pub struct F64x4(repr::Repr);
 
-impl core::fmt::Debug for F64x4 {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_tuple("F64x4").field(&self.to_array()).finish()
-    }
-}
-
-impl PartialEq for F64x4 {
-    fn eq(&self, o: &Self) -> bool {
-        self.to_array() == o.to_array()
-    }
-}
+lane_type!(F64x4, f64, LANES);
 
 impl F64x4 {
-    /// The lanes `x`.
-    #[inline(always)]
-    pub fn new(x: [f64; LANES]) -> Self {
-        F64x4(repr::new(x))
-    }
-
-    /// The lanes as an array.
-    #[inline(always)]
-    pub fn to_array(self) -> [f64; LANES] {
-        repr::array(self.0)
-    }
-
     /// `x` in every lane.
     #[inline(always)]
     pub fn splat(x: f64) -> Self {
@@ -117,11 +212,6 @@ impl F64x4 {
             *o = Self::gather(v, j);
         }
         out
-    }
-
-    #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        Self::new(self.to_array().map(f))
     }
 
     /// `a·b + c` per lane with the arithmetic `A`: the build's ([`crate::math::fma`]) for
@@ -171,60 +261,6 @@ impl F64x4 {
             }
             (s, c)
         }
-    }
-
-    /// `f64::sin` of each lane.
-    #[inline(always)]
-    pub fn sin(self) -> Self {
-        self.map(f64::sin)
-    }
-
-    /// `f64::cos` of each lane.
-    #[inline(always)]
-    pub fn cos(self) -> Self {
-        self.map(f64::cos)
-    }
-
-    /// Tangent of each lane.
-    #[inline(always)]
-    pub fn tan(self) -> Self {
-        self.map(f64::tan)
-    }
-
-    /// `eˣ` of each lane.
-    #[inline(always)]
-    pub fn exp(self) -> Self {
-        self.map(f64::exp)
-    }
-
-    /// Natural logarithm of each lane.
-    #[inline(always)]
-    pub fn ln(self) -> Self {
-        self.map(f64::ln)
-    }
-
-    /// Square root of each lane (correctly rounded, as `f64::sqrt`).
-    #[inline(always)]
-    pub fn sqrt(self) -> Self {
-        F64x4(repr::sqrt(self.0))
-    }
-
-    /// Each lane to the integer power `n`.
-    #[inline(always)]
-    pub fn powi(self, n: i32) -> Self {
-        self.map(|x| x.powi(n))
-    }
-
-    /// Bit `k` set where lane `k` is greater than zero (false for NaN).
-    #[inline(always)]
-    pub fn positive(self) -> u8 {
-        repr::positive(self.0)
-    }
-
-    /// Bit `k` set where lane `k` is finite.
-    #[inline(always)]
-    pub fn finite(self) -> u8 {
-        repr::finite(self.0)
     }
 }
 
@@ -278,30 +314,6 @@ impl<const K: usize> Splats<K> {
     }
 }
 
-macro_rules! lane_op {
-    ($tr:ident, $f:ident) => {
-        impl $tr for F64x4 {
-            type Output = F64x4;
-            #[inline(always)]
-            fn $f(self, o: F64x4) -> F64x4 {
-                F64x4(repr::$f(self.0, o.0))
-            }
-        }
-    };
-}
-lane_op!(Add, add);
-lane_op!(Sub, sub);
-lane_op!(Mul, mul);
-lane_op!(Div, div);
-
-impl Neg for F64x4 {
-    type Output = F64x4;
-    #[inline(always)]
-    fn neg(self) -> F64x4 {
-        F64x4(repr::neg(self.0))
-    }
-}
-
 /// The outputs of a batched function, written entry by entry from the lanes
 /// ([`F64x4::put4`], [`F64x4::put1`]): the entries of a matrix in column-major order, as
 /// `nalgebra` stores them.
@@ -310,7 +322,7 @@ pub trait Entries {
     fn entries(&mut self) -> &mut [f64];
 }
 
-/// [`Matrix`] and [`Vector`] alike.
+/// [`crate::Matrix`] and [`Vector`] alike.
 impl<const R: usize, const C: usize> Entries for nalgebra::SMatrix<f64, R, C> {
     #[inline(always)]
     fn entries(&mut self) -> &mut [f64] {
@@ -405,232 +417,10 @@ fn failures<const N: usize>(
     })
 }
 
-/// A model's dynamics at [`LANES`] states per call. The provided methods call the
-/// single-state methods of [`Dynamics`] in turn; generated straight-line models override
-/// them with SIMD code ([`Self::SIMD`]). The `*_many` methods run slices of any length
-/// through the batched ones.
-pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
-    /// Whether the batched methods compute the lanes together in SIMD registers (generated
-    /// straight-line code) rather than one state after another.
-    const SIMD: bool = false;
-
-    /// `M(q)` at four configurations.
-    fn mass_matrix_batch(&self, q: &[Vector<N>; LANES]) -> [Matrix<N>; LANES] {
-        core::array::from_fn(|k| self.mass_matrix(&q[k]))
-    }
-
-    /// `τ = M q̈ + C q̇ + G` at four states.
-    fn inverse_dynamics_batch(
-        &self,
-        q: &[Vector<N>; LANES],
-        qd: &[Vector<N>; LANES],
-        qdd: &[Vector<N>; LANES],
-    ) -> [Vector<N>; LANES] {
-        core::array::from_fn(|k| self.inverse_dynamics(&q[k], &qd[k], &qdd[k]))
-    }
-
-    /// `C(q, q̇) q̇ + G(q)` at four states.
-    fn nonlinear_effects_batch(
-        &self,
-        q: &[Vector<N>; LANES],
-        qd: &[Vector<N>; LANES],
-    ) -> [Vector<N>; LANES] {
-        core::array::from_fn(|k| self.nonlinear_effects(&q[k], &qd[k]))
-    }
-
-    /// `q̈ = M⁻¹ (τ − C q̇ − G)` at four states, each lane its own result (a state whose
-    /// mass matrix is not positive definite fails alone).
-    fn forward_dynamics_batch(
-        &self,
-        q: &[Vector<N>; LANES],
-        qd: &[Vector<N>; LANES],
-        tau: &[Vector<N>; LANES],
-    ) -> [Result<Vector<N>, DynamicsError>; LANES] {
-        core::array::from_fn(|k| self.forward_dynamics(&q[k], &qd[k], &tau[k]))
-    }
-
-    /// `M(q)` at eight configurations in `f32` arithmetic ([`F32x8`]; generated
-    /// straight-line models), otherwise the single-state method at each in turn.
-    fn mass_matrix_batch_f32(&self, q: &[Vector<N>; LANES_F32]) -> [Matrix<N>; LANES_F32] {
-        core::array::from_fn(|k| self.mass_matrix(&q[k]))
-    }
-
-    /// `τ` at eight states in `f32` arithmetic ([`Self::mass_matrix_batch_f32`]).
-    fn inverse_dynamics_batch_f32(
-        &self,
-        q: &[Vector<N>; LANES_F32],
-        qd: &[Vector<N>; LANES_F32],
-        qdd: &[Vector<N>; LANES_F32],
-    ) -> [Vector<N>; LANES_F32] {
-        core::array::from_fn(|k| self.inverse_dynamics(&q[k], &qd[k], &qdd[k]))
-    }
-
-    /// `C(q, q̇) q̇ + G(q)` at eight states in `f32` arithmetic
-    /// ([`Self::mass_matrix_batch_f32`]).
-    fn nonlinear_effects_batch_f32(
-        &self,
-        q: &[Vector<N>; LANES_F32],
-        qd: &[Vector<N>; LANES_F32],
-    ) -> [Vector<N>; LANES_F32] {
-        core::array::from_fn(|k| self.nonlinear_effects(&q[k], &qd[k]))
-    }
-
-    /// `q̈` at eight states in `f32` arithmetic ([`Self::mass_matrix_batch_f32`]), each
-    /// lane its own result; the error of the solve grows with the condition number of `M`.
-    fn forward_dynamics_batch_f32(
-        &self,
-        q: &[Vector<N>; LANES_F32],
-        qd: &[Vector<N>; LANES_F32],
-        tau: &[Vector<N>; LANES_F32],
-    ) -> [Result<Vector<N>, DynamicsError>; LANES_F32] {
-        core::array::from_fn(|k| self.forward_dynamics(&q[k], &qd[k], &tau[k]))
-    }
-
-    /// [`Self::mass_matrix_batch`] over a slice: `out[i] = M(q[i])`.
-    ///
-    /// # Panics
-    /// If `out` and `q` differ in length.
-    fn mass_matrix_many(&self, q: &[Vector<N>], out: &mut [Matrix<N>]) {
-        for_lanes("mass_matrix_many", out, [q], |[q]| {
-            self.mass_matrix_batch(q)
-        });
-    }
-
-    /// [`Self::inverse_dynamics_batch`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn inverse_dynamics_many(
-        &self,
-        q: &[Vector<N>],
-        qd: &[Vector<N>],
-        qdd: &[Vector<N>],
-        out: &mut [Vector<N>],
-    ) {
-        for_lanes("inverse_dynamics_many", out, [q, qd, qdd], |[q, qd, qdd]| {
-            self.inverse_dynamics_batch(q, qd, qdd)
-        });
-    }
-
-    /// [`Self::nonlinear_effects_batch`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn nonlinear_effects_many(&self, q: &[Vector<N>], qd: &[Vector<N>], out: &mut [Vector<N>]) {
-        for_lanes("nonlinear_effects_many", out, [q, qd], |[q, qd]| {
-            self.nonlinear_effects_batch(q, qd)
-        });
-    }
-
-    /// [`Self::forward_dynamics_batch`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn forward_dynamics_many(
-        &self,
-        q: &[Vector<N>],
-        qd: &[Vector<N>],
-        tau: &[Vector<N>],
-        out: &mut [Result<Vector<N>, DynamicsError>],
-    ) {
-        for_lanes("forward_dynamics_many", out, [q, qd, tau], |[q, qd, tau]| {
-            self.forward_dynamics_batch(q, qd, tau)
-        });
-    }
-
-    /// [`Self::mass_matrix_batch_f32`] over a slice: `out[i] = M(q[i])` in `f32`.
-    ///
-    /// # Panics
-    /// If `out` and `q` differ in length.
-    fn mass_matrix_many_f32(&self, q: &[Vector<N>], out: &mut [Matrix<N>]) {
-        for_lanes("mass_matrix_many_f32", out, [q], |[q]| {
-            self.mass_matrix_batch_f32(q)
-        });
-    }
-
-    /// [`Self::inverse_dynamics_batch_f32`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn inverse_dynamics_many_f32(
-        &self,
-        q: &[Vector<N>],
-        qd: &[Vector<N>],
-        qdd: &[Vector<N>],
-        out: &mut [Vector<N>],
-    ) {
-        for_lanes(
-            "inverse_dynamics_many_f32",
-            out,
-            [q, qd, qdd],
-            |[q, qd, qdd]| self.inverse_dynamics_batch_f32(q, qd, qdd),
-        );
-    }
-
-    /// [`Self::nonlinear_effects_batch_f32`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn nonlinear_effects_many_f32(&self, q: &[Vector<N>], qd: &[Vector<N>], out: &mut [Vector<N>]) {
-        for_lanes("nonlinear_effects_many_f32", out, [q, qd], |[q, qd]| {
-            self.nonlinear_effects_batch_f32(q, qd)
-        });
-    }
-
-    /// [`Self::forward_dynamics_batch_f32`] over slices of equal length.
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    fn forward_dynamics_many_f32(
-        &self,
-        q: &[Vector<N>],
-        qd: &[Vector<N>],
-        tau: &[Vector<N>],
-        out: &mut [Result<Vector<N>, DynamicsError>],
-    ) {
-        for_lanes(
-            "forward_dynamics_many_f32",
-            out,
-            [q, qd, tau],
-            |[q, qd, tau]| self.forward_dynamics_batch_f32(q, qd, tau),
-        );
-    }
-}
-
-/// Fill `out` `L` entries at a time with `f` of the slices `args` gathered into groups of
-/// `L` states; a last partial group repeats its last state in the unused lanes.
-///
-/// # Panics
-/// If a slice of `args` and `out` differ in length (`what` names the method).
-fn for_lanes<const L: usize, const K: usize, const N: usize, T>(
-    what: &str,
-    out: &mut [T],
-    args: [&[Vector<N>]; K],
-    f: impl Fn([&[Vector<N>; L]; K]) -> [T; L],
-) {
-    let n = out.len();
-    assert!(
-        args.iter().all(|a| a.len() == n),
-        "{what}: slices differ in length"
-    );
-    let mut start = 0;
-    while start < n {
-        let lanes: [[Vector<N>; K]; L] =
-            core::array::from_fn(|k| args.map(|a| a[(start + k).min(n - 1)]));
-        let inputs: [[Vector<N>; L]; K] = core::array::from_fn(|a| lanes.map(|l| l[a]));
-        let refs: [&[Vector<N>; L]; K] = core::array::from_fn(|a| &inputs[a]);
-        for (k, r) in f(refs).into_iter().enumerate() {
-            if start + k < n {
-                out[start + k] = r;
-            }
-        }
-        start += L;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Matrix;
     use crate::isa::Portable;
 
     #[test]
