@@ -6,13 +6,14 @@ use elgen::Config;
 fn main() -> Result<(), elgen::Error> {
     // the URDFs, with their sidecars where present (two_link: armature, symbolic masses),
     // each with its joint-torque regressor and base parameters and the SIMD batched
-    // functions (tests/batch.rs)
+    // functions in f64 and f32 (tests/batch.rs, tests/batch_f32.rs)
     Config::new()
         .model_as("two_link.urdf", "TwoLink")
         .model_as("ur5_robot.urdf", "Ur5")
         .model_as("panda.urdf", "Panda")
         .regressor(true)
         .batch(true)
+        .batch_f32(true)
         .generate()?;
     // the Panda as Pinocchio sees it: the finger mimic as an independent joint
     Config::new()
@@ -21,7 +22,7 @@ fn main() -> Result<(), elgen::Error> {
         .regressor(true)
         .generate()?;
     // the 7-joint arm: fingers locked half open (the second follows the first); its
-    // regressor with armature and friction columns; batched
+    // regressor with armature and friction columns; batched in f64 only
     Config::new()
         .model_as("panda.urdf", "Panda7")
         .options(ModelOptions::default().with_locked("panda_finger_joint1", 0.02))
@@ -45,13 +46,15 @@ fn main() -> Result<(), elgen::Error> {
     Config::new()
         .model_as("panda_scenario.elgen.toml", "PandaScenario")
         .generate()?;
-    // systems defined by their Lagrangian (descriptions without a URDF), batched
+    // systems defined by their Lagrangian (descriptions without a URDF), batched in f64
+    // and f32
     Config::new()
         .model_as("pendulum.elgen.toml", "Pendulum")
         .model_as("cart_pole.elgen.toml", "CartPole")
         .model_as("two_link_lagrangian.elgen.toml", "TwoLinkLagrangian")
         .model_as("two_link_explicit.elgen.toml", "TwoLinkExplicit")
         .batch(true)
+        .batch_f32(true)
         .generate()?;
     // the same trees in the rolled form (constant tables and elgen_runtime::tree), compared
     // with the straight-line code in tests/rolled_form.rs: symbolic masses and armature

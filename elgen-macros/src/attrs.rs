@@ -26,7 +26,7 @@ use crate::Spans;
 
 /// The keys of the struct attribute, for the unknown-key message.
 const KEYS: &str = "urdf, coordinates, coordinate(…), T, V, M, G, body(…), frame(…), \
-                    barrier(…), gravity, samples, name, lock(…), mimic, no_default, strict, batch, runtime";
+                    barrier(…), gravity, samples, name, lock(…), mimic, no_default, strict, batch, batch_f32, runtime";
 /// Keys that define a system by its Lagrangian: a URDF model takes none of them.
 const LAGRANGIAN_ONLY: [&str; 10] = [
     "coordinates",
@@ -66,6 +66,7 @@ struct Reader {
     define_default: bool,
     strict: bool,
     batch: bool,
+    batch_f32: bool,
     runtime: String,
     /// The first span of each key that belongs to one kind of system only.
     kind_keys: Vec<(&'static str, Span)>,
@@ -85,6 +86,7 @@ pub(crate) fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
         define_default: true,
         strict: false,
         batch: false,
+        batch_f32: false,
         runtime: String::from("::elgen_runtime"),
         kind_keys: Vec::new(),
     };
@@ -141,6 +143,7 @@ pub(crate) fn parse(input: &DeriveInput) -> syn::Result<Parsed> {
             runtime_path: r.runtime,
             strict: r.strict,
             batch: r.batch,
+            batch_f32: r.batch_f32,
         },
         spans: r.spans,
         fallback,
@@ -234,7 +237,7 @@ impl Reader {
         match key.as_str() {
             "body" | "frame" | "barrier" | "coordinate" => return self.entry(&key, kspan, m),
             "lock" => return self.lock(kspan, m),
-            "no_default" | "strict" | "batch" => {
+            "no_default" | "strict" | "batch" | "batch_f32" => {
                 if !m.input.is_empty() && !m.input.peek(Token![,]) {
                     self.errors
                         .push(err(kspan, format!("`{key}` takes no value")));
@@ -245,6 +248,8 @@ impl Reader {
                         self.strict = true;
                     } else if key == "batch" {
                         self.batch = true;
+                    } else if key == "batch_f32" {
+                        self.batch_f32 = true;
                     } else {
                         self.define_default = false;
                     }

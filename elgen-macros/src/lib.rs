@@ -53,7 +53,7 @@
 //! `mimic = "independent"` (default `"coupled"`); `no_default` (do not implement `Default`); `runtime = "path"`
 //! (where `elgen_runtime` is, default `::elgen_runtime`); `strict` (every warning is an
 //! error); `batch` (SIMD batched dynamics, `elgen_runtime::DynamicsBatch` over four
-//! states per call in `f64` and eight in `f32`). Field attribute:
+//! states per call); `batch_f32` (the same at eight states per call in `f32`). Field attribute:
 //! `#[elgen(default = 1.0)]` (required for a Lagrangian system; a URDF gives the values).
 //!
 //! Warnings of the generator (an invalid inertia, a singular mass matrix, a barrier that

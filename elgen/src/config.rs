@@ -63,6 +63,7 @@ pub struct Config {
     params: Option<PathBuf>,
     form: crate::emit::tree::Form,
     batch: bool,
+    batch_f32: bool,
 }
 
 impl Default for Config {
@@ -87,6 +88,7 @@ impl Config {
             params: None,
             form: crate::emit::tree::Form::Auto,
             batch: false,
+            batch_f32: false,
         }
     }
 
@@ -181,13 +183,22 @@ impl Config {
 
     /// Also generate SIMD batched dynamics (default false): `M`, `τ`, `C q̇ + G` and
     /// forward dynamics at four states per call in `f64` SIMD lanes, bit-identical to the
-    /// single-state calls, and at eight states per call in `f32` lanes, within `f32`
-    /// rounding (`elgen_runtime::DynamicsBatch`; docs/performance.md, "Many states per
-    /// call"). Every model implements the trait; without this option (and in the rolled
-    /// form) it evaluates the states in turn. For the UR5 the batched functions make the
-    /// generated code 1.9× and its release compile time 4.5× as large.
+    /// single-state calls (`elgen_runtime::DynamicsBatch`; docs/performance.md, "Many
+    /// states per call"). Every model implements the trait; without this option (and in
+    /// the rolled form) it evaluates the states in turn. For the UR5 the batched functions
+    /// make the generated code 1.4× and its release compile time 2.5× as large.
     pub fn batch(&mut self, on: bool) -> &mut Self {
         self.batch = on;
+        self
+    }
+
+    /// Also generate the `f32` batched dynamics (default false): the same functions at
+    /// eight states per call in `f32` SIMD lanes, within `f32` rounding of the `f64`
+    /// functions (`DynamicsBatch::*_batch_f32`), about 1.5–2× the throughput of the `f64`
+    /// batch; independent of [`Config::batch`]. Costs about as much code and compile time
+    /// as that option.
+    pub fn batch_f32(&mut self, on: bool) -> &mut Self {
+        self.batch_f32 = on;
         self
     }
 
@@ -219,6 +230,7 @@ impl Config {
                     friction: self.friction,
                     form: self.form,
                     batch: self.batch,
+                    batch_f32: self.batch_f32,
                     ..Request::file(path)
                 })?)
             })

@@ -25,6 +25,7 @@
 //!     runtime_path: "::elgen_runtime".into(),
 //!     strict: false,
 //!     batch: false,
+//!     batch_f32: false,
 //! };
 //! let out = expand(&spec).unwrap();
 //! assert!(out.tokens.to_string().contains("Dynamics < 1 > for Pendulum"));
@@ -104,6 +105,8 @@ pub struct StructSpec {
     pub strict: bool,
     /// SIMD batched dynamics (`#[elgen(batch)]`, [`crate::Config::batch`]).
     pub batch: bool,
+    /// The `f32` batched dynamics (`#[elgen(batch_f32)]`, [`crate::Config::batch_f32`]).
+    pub batch_f32: bool,
 }
 
 /// The expansion.
@@ -351,6 +354,7 @@ pub fn expand(spec: &StructSpec) -> Result<Expansion, ExpandError> {
         friction: false,
         form: crate::emit::tree::Form::Auto,
         batch: spec.batch,
+        batch_f32: spec.batch_f32,
     })?;
     Ok(Expansion {
         tokens: g.tokens,

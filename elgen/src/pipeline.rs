@@ -108,6 +108,8 @@ pub struct Request {
     pub form: Form,
     /// SIMD batched dynamics (`elgen_runtime::DynamicsBatch`, [`EmitOptions::batch`]).
     pub batch: bool,
+    /// The `f32` batched dynamics ([`EmitOptions::batch_f32`]).
+    pub batch_f32: bool,
 }
 
 impl Request {
@@ -126,6 +128,7 @@ impl Request {
             friction: false,
             form: Form::Auto,
             batch: false,
+            batch_f32: false,
         }
     }
 }
@@ -408,6 +411,7 @@ pub fn run_with_progress(
         define_struct: request.define_struct,
         define_default: request.define_default,
         batch: request.batch,
+        batch_f32: request.batch_f32,
     };
     let mut tokens = match &sd {
         Some(sd) => {

@@ -67,12 +67,36 @@ fn two_link_with_barriers() {
     check("two_link.rs.golden", &g.code());
 }
 
-/// The SIMD batched functions (`Config::batch`) of the same arm.
+/// `batch` and `batch_f32` each emit their own kind only.
+#[test]
+fn batch_kinds_are_independent() {
+    let code = |f64x4: bool, f32x8: bool| {
+        elgen::Config::new()
+            .model_as(robots().join("two_link.urdf"), "TwoLink")
+            .batch(f64x4)
+            .batch_f32(f32x8)
+            .generate_sources()
+            .unwrap()
+            .remove(0)
+            .code()
+    };
+    for (f64x4, f32x8) in [(true, false), (false, true), (false, false)] {
+        let c = code(f64x4, f32x8);
+        assert_eq!(c.contains("fn mass_matrix_batch_with"), f64x4);
+        assert_eq!(c.contains("fn mass_matrix_batch_f32_with"), f32x8);
+        assert_eq!(c.contains("const SIMD: bool = true"), f64x4);
+        assert_eq!(c.contains("const SIMD_F32: bool = true"), f32x8);
+        assert!(c.contains("DynamicsBatch<2> for TwoLink"));
+    }
+}
+
+/// The SIMD batched functions (`Config::batch`, `Config::batch_f32`) of the same arm.
 #[test]
 fn two_link_batched() {
     let g = elgen::Config::new()
         .model_as(robots().join("two_link.urdf"), "TwoLink")
         .batch(true)
+        .batch_f32(true)
         .generate_sources()
         .unwrap()
         .remove(0);
@@ -156,6 +180,7 @@ fn derive_macro_on_a_lagrangian_struct() {
         runtime_path: "::elgen_runtime".into(),
         strict: false,
         batch: true,
+        batch_f32: true,
     };
     check(
         "macro_pendulum.rs.golden",
@@ -181,6 +206,7 @@ fn derive_macro_on_a_urdf_struct() {
         runtime_path: "::elgen_runtime".into(),
         strict: false,
         batch: false,
+        batch_f32: false,
     };
     check(
         "macro_two_link.rs.golden",

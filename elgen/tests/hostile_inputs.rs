@@ -458,6 +458,7 @@ fn the_derive_macro_path_escapes_the_same_inputs() {
         runtime_path: "::elgen_runtime".into(),
         strict: false,
         batch: false,
+        batch_f32: false,
     };
     let tokens = expand(&spec).unwrap().tokens;
     let file = dir.join("expansion.rs");

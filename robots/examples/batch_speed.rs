@@ -141,15 +141,20 @@ fn times<const N: usize>(d: &impl DynamicsBatch<N>, st: &[common::State<N>]) -> 
     ]
 }
 
-fn row<const N: usize>(name: &str, d: &impl DynamicsBatch<N>) {
+fn row<const N: usize, D: DynamicsBatch<N>>(name: &str, d: &D) {
     let mut st = common::states::<N>(&common::model(name), 0x5eed);
     st.extend(common::states::<N>(&common::model(name), 0x5eed + 1));
     let names = ["M", "τ", "C q̇ + G", "forward dynamics"];
     for (f, [single, batched, b32]) in names.iter().zip(times(black_box(d), &st)) {
+        // a model generated without `batch_f32` runs the per-state loop there
+        let f32x8 = if D::SIMD_F32 {
+            format!("{b32:.1} | {:.2}×", single / b32)
+        } else {
+            String::from("– | –")
+        };
         println!(
-            "| {name} | {f} | {single:.1} | {batched:.1} | {:.2}× | {b32:.1} | {:.2}× |",
+            "| {name} | {f} | {single:.1} | {batched:.1} | {:.2}× | {f32x8} |",
             single / batched,
-            single / b32
         );
     }
 }

@@ -5,36 +5,16 @@
 //! `batch` (and the rolled form) take the provided per-state loop. Its own test binary:
 //! it switches the process-wide mode (under one lock).
 
-use std::sync::Mutex;
-
 use elgen_robots::rolled::Ur5Rolled;
 use elgen_robots::{
     CartPole, Panda, Panda7, Panda9, Pendulum, TwoLink, TwoLinkExplicit, TwoLinkLagrangian, Ur5,
 };
 use elgen_runtime::batch::LANES;
-use elgen_runtime::isa::{self, Mode};
+use elgen_runtime::isa::Mode;
 use elgen_runtime::{Dynamics, DynamicsBatch, DynamicsError, Matrix, Vector};
 
 mod common;
-use common::Rng;
-
-/// Serializes the tests that switch the process-wide arithmetic mode.
-static MODE_LOCK: Mutex<()> = Mutex::new(());
-
-/// Runs `f` in each mode this CPU offers (portable always; fused where AVX2 + FMA are
-/// there), returning the modes that ran.
-fn in_each_mode(mut f: impl FnMut(Mode)) -> Vec<Mode> {
-    let _guard = MODE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let mut ran = Vec::new();
-    for want in [Mode::Portable, Mode::Fused] {
-        let got = isa::set_mode(want);
-        if got == want {
-            f(got);
-            ran.push(got);
-        }
-    }
-    ran
-}
+use common::{in_each_mode, Rng};
 
 fn same_vector<const N: usize>(a: &Vector<N>, b: &Vector<N>) -> bool {
     a.iter()

@@ -5,36 +5,19 @@
 //! `κ(M) |q̈| + (|τ| + |C q̇ + G|) / λ_min(M)`. Failing lanes fail alone, as in `f64`.
 //! In each arithmetic mode; its own test binary (it switches the process-wide mode).
 
-use std::sync::Mutex;
-
 use elgen_robots::{
     CartPole, Panda, Panda7, Panda9, Pendulum, TwoLink, TwoLinkExplicit, TwoLinkLagrangian, Ur5,
 };
 use elgen_runtime::batch::LANES_F32;
-use elgen_runtime::isa::{self, Mode};
+use elgen_runtime::isa::Mode;
 use elgen_runtime::{Dynamics, DynamicsBatch, DynamicsError, Vector};
 
 mod common;
-use common::Rng;
+use common::{in_each_mode, Rng, MODE_LOCK};
 
 /// 2⁻¹⁶ ≈ 1.5·10⁻⁵: 256 units of `f32` roundoff (2⁻²⁴), for outputs computed by a few
 /// hundred operations each rounding once, from `f32`-rounded arguments and constants.
 const TOL: f64 = 1.0 / 65536.0;
-
-static MODE_LOCK: Mutex<()> = Mutex::new(());
-
-fn in_each_mode(mut f: impl FnMut(Mode)) -> Vec<Mode> {
-    let _guard = MODE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let mut ran = Vec::new();
-    for want in [Mode::Portable, Mode::Fused] {
-        let got = isa::set_mode(want);
-        if got == want {
-            f(got);
-            ran.push(got);
-        }
-    }
-    ran
-}
 
 /// The largest error relative to its bound over `rounds` random batches (q uniform in
 /// [−π, π), q̇ and q̈ in [−2, 2)), per output: M, τ, C q̇ + G, q̈.
@@ -89,26 +72,33 @@ fn within_f32_rounding<const N: usize, D: DynamicsBatch<N>>(name: &str, model: &
 
 #[test]
 fn generated_f32_batches_agree_with_f64_to_f32_rounding() {
+    const { assert!(TwoLink::SIMD_F32 && Ur5::SIMD_F32 && Panda::SIMD_F32) };
+    const { assert!(Pendulum::SIMD_F32 && CartPole::SIMD_F32 && TwoLinkLagrangian::SIMD_F32) };
+    const { assert!(TwoLinkExplicit::SIMD_F32) };
     within_f32_rounding("two_link", &TwoLink::default());
     within_f32_rounding("ur5", &Ur5::default());
     within_f32_rounding("panda", &Panda::default());
-    within_f32_rounding("panda7", &Panda7::default());
     within_f32_rounding("pendulum", &Pendulum::default());
     within_f32_rounding("cart_pole", &CartPole::default());
     within_f32_rounding("two_link_lagrangian", &TwoLinkLagrangian::default());
     within_f32_rounding("two_link_explicit", &TwoLinkExplicit::default());
 }
 
-/// Models without SIMD batches run the provided loop: the `f64` single-state values.
+/// Models without `f32` SIMD batches (Panda7: `f64` batches only; Panda9: none) run the
+/// provided loop: the `f64` single-state values.
 #[test]
 fn models_without_simd_take_the_f64_loop() {
-    let model = Panda9::default();
-    let mut rng = Rng(3);
-    let q: [Vector<9>; LANES_F32] = core::array::from_fn(|_| rng.vector(3.0));
-    let m = model.mass_matrix_batch_f32(&q);
-    for k in 0..LANES_F32 {
-        assert_eq!(m[k], model.mass_matrix(&q[k]));
+    const { assert!(Panda7::SIMD && !Panda7::SIMD_F32 && !Panda9::SIMD_F32) };
+    fn check<const N: usize>(model: &impl DynamicsBatch<N>) {
+        let mut rng = Rng(3);
+        let q: [Vector<N>; LANES_F32] = core::array::from_fn(|_| rng.vector(3.0));
+        let m = model.mass_matrix_batch_f32(&q);
+        for k in 0..LANES_F32 {
+            assert_eq!(m[k], model.mass_matrix(&q[k]));
+        }
     }
+    check(&Panda7::default());
+    check(&Panda9::default());
 }
 
 /// A lane whose mass matrix is not positive definite, or whose state is not finite,

@@ -40,9 +40,12 @@ pub struct EmitOptions {
     /// Emit `impl Default` with the description's parameter values.
     pub define_default: bool,
     /// Emit SIMD batched functions (`elgen_runtime::DynamicsBatch` over four states in
-    /// `F64x4` lanes and eight in `F32x8` lanes) for straight-line models; otherwise (and
-    /// in the rolled form) the trait's provided methods evaluate the states in turn.
+    /// `F64x4` lanes) for straight-line models; otherwise (and in the rolled form) the
+    /// trait's provided methods evaluate the states in turn.
     pub batch: bool,
+    /// Likewise the `f32` batched functions (eight states in `F32x8` lanes, the trait's
+    /// `*_batch_f32` methods).
+    pub batch_f32: bool,
 }
 
 impl Default for EmitOptions {
@@ -55,6 +58,7 @@ impl Default for EmitOptions {
             define_struct: true,
             define_default: true,
             batch: false,
+            batch_f32: false,
         }
     }
 }
@@ -514,18 +518,25 @@ pub fn dynamics_tokens_with(
     );
     let allow = quote!(#[allow(clippy::all, clippy::pedantic, unused_parens)]);
     let dynamics_impl = dynamics_impl(&quote!(#rt), &ty, &n_lit, allow.clone(), bodies);
-    let batch_impl = if unrolled && opts.batch {
+    let kinds: Vec<&LaneKind> = LANE_KINDS
+        .iter()
+        .zip([opts.batch, opts.batch_f32])
+        .filter_map(|(k, on)| on.then_some(k))
+        .collect();
+    let batch_impl = if unrolled && !kinds.is_empty() {
         stage("emit batched functions");
         let mut implementation = TokenStream::new();
-        for kind in &LANE_KINDS {
+        for kind in kinds {
             let b = batch_methods(sd, &inputs, &rt, &ty, &n_lit, &ops, kind);
             kernels.extend(b.kernels);
             methods.extend(b.methods);
             implementation.extend(b.implementation);
         }
+        let (simd, simd_f32) = (opts.batch, opts.batch_f32);
         quote! {
             impl #rt::DynamicsBatch<#n_lit> for #ty {
-                const SIMD: bool = true;
+                const SIMD: bool = #simd;
+                const SIMD_F32: bool = #simd_f32;
                 #implementation
             }
         }

@@ -2,6 +2,9 @@
 
 #![allow(dead_code)]
 
+use std::sync::Mutex;
+
+use elgen_runtime::isa::{self, Mode};
 use elgen_runtime::Vector;
 
 /// A small deterministic generator (splitmix64).
@@ -21,4 +24,22 @@ impl Rng {
     pub fn vector<const N: usize>(&mut self, r: f64) -> Vector<N> {
         Vector::<N>::from_fn(|_, _| self.uniform(-r, r))
     }
+}
+
+/// Serializes the tests that switch the process-wide arithmetic mode.
+pub static MODE_LOCK: Mutex<()> = Mutex::new(());
+
+/// Runs `f` in each mode this CPU offers (portable always; fused where AVX2 + FMA are
+/// there), returning the modes that ran.
+pub fn in_each_mode(mut f: impl FnMut(Mode)) -> Vec<Mode> {
+    let _guard = MODE_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let mut ran = Vec::new();
+    for want in [Mode::Portable, Mode::Fused] {
+        let got = isa::set_mode(want);
+        if got == want {
+            f(got);
+            ran.push(got);
+        }
+    }
+    ran
 }

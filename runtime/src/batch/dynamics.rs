@@ -12,6 +12,11 @@ pub trait DynamicsBatch<const N: usize>: Dynamics<N> {
     /// straight-line code) rather than one state after another.
     const SIMD: bool = false;
 
+    /// Whether the `*_batch_f32` methods compute eight states together in `f32` SIMD
+    /// registers (generated straight-line code with `batch_f32`) rather than calling the
+    /// `f64` single-state methods in turn.
+    const SIMD_F32: bool = false;
+
     /// `M(q)` at four configurations.
     fn mass_matrix_batch(&self, q: &[Vector<N>; LANES]) -> [Matrix<N>; LANES] {
         core::array::from_fn(|k| self.mass_matrix(&q[k]))

@@ -420,8 +420,8 @@ fn failures<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Matrix;
     use crate::isa::Portable;
+    use crate::Matrix;
 
     #[test]
     fn lanes_are_the_scalar_operations() {

@@ -149,11 +149,14 @@ struct GenerateArgs {
     /// from 17 coordinates on).
     #[arg(long, value_enum, default_value = "auto")]
     form: FormArg,
-    /// Also generate SIMD batched dynamics: four states per call in f64 SIMD lanes and
-    /// eight in f32 (`DynamicsBatch`; the UR5: 1.9× the generated code, 4.5× its compile
-    /// time).
+    /// Also generate SIMD batched dynamics: four states per call in SIMD lanes
+    /// (`DynamicsBatch`; the UR5: 1.4× the generated code, 2.5× its compile time).
     #[arg(long)]
     batch: bool,
+    /// Also generate f32 batched dynamics: eight states per call in f32 SIMD lanes,
+    /// within f32 rounding (`DynamicsBatch::*_batch_f32`; about as costly as `--batch`).
+    #[arg(long)]
+    batch_f32: bool,
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy)]
@@ -537,6 +540,7 @@ fn generate(args: &GenerateArgs) -> Result<(), Failure> {
             FormArg::Rolled => elgen::emit::tree::Form::Rolled,
         },
         batch: args.batch,
+        batch_f32: args.batch_f32,
         ..elgen::pipeline::Request::file(&path)
     };
     let g = with_progress("deriving and emitting the dynamics", |stage| {
