@@ -171,8 +171,8 @@ fn main() {
          | f32 × 8 ns/state | single / f32 × 8 |"
     );
     println!("|---|---|---:|---:|---:|---:|---:|");
-    row::<2>("two_link", &TwoLink::default());
-    row::<6>("ur5", &Ur5::default());
-    row::<7>("panda7", &Panda7::default());
-    row::<8>("panda", &Panda::default());
+    row::<2, _>("two_link", &TwoLink::default());
+    row::<6, _>("ur5", &Ur5::default());
+    row::<7, _>("panda7", &Panda7::default());
+    row::<8, _>("panda", &Panda::default());
 }
