@@ -1,24 +1,6 @@
-//! Eight states per call in `f32` lanes: [`F32x8`], the lane type of the
-//! `*_batch_f32` methods of [`super::DynamicsBatch`].
-//!
-//! A generated function run on [`F32x8`] values is the single-state function's
-//! arithmetic in `f32` at [`LANES_F32`] states: twice the states of an [`F64x4`] per
-//! register, for callers that need throughput more than the last digits (sampling-based
-//! MPC, reinforcement-learning rollouts, Monte-Carlo checks). Arguments and results stay
-//! `f64` vectors and matrices: the arguments are rounded to `f32` once, when gathered
-//! ([`F32x8::gather_all`]), and the results widened when written ([`F32x8::put4`]).
-//!
-//! **Accuracy.** Every operation rounds to `f32` (unit roundoff `u = 2⁻²⁴ ≈ 6·10⁻⁸`), the
-//! sines and cosines are within 2 ulp of `f32` of the sine and cosine of the rounded
-//! angle ([`F32x8::sin_cos_n`]), and the parameters and constants are rounded to `f32`.
-//! An output computed by `n` operations from terms of magnitude up to `s` is then within
-//! about `n · u · s` of the `f64` function's; `robots/tests/batch_f32.rs` checks `M`, `τ`
-//! and `C q̇ + G` within `2⁻¹⁶` (256 `u`) of each output's scale and forward dynamics
-//! within `2⁻¹⁶` of the perturbation bound of the solve, which the condition number of
-//! `M` amplifies (measured figures in docs/performance.md, "Many states per call").
-//!
-//! **Registers.** As [`F64x4`]: one AVX register (`__m256`) in a build that targets AVX,
-//! two SSE registers (`__m128`) in a default x86-64 build, eight `f32` elsewhere.
+//! Eight states per call in `f32` lanes: [`F32x8`] (its documentation states the
+//! arithmetic, the accuracy and the registers), the lane type of the `*_batch_f32`
+//! methods of [`super::DynamicsBatch`].
 
 use super::sin_cos_f32::sin_cos_lanes;
 use super::{F64x4, LANES};
@@ -56,6 +38,25 @@ pub(super) fn fma32<A: Arith>(a: f32, b: f32, c: f32) -> f32 {
 }
 
 /// Eight `f32` lanes: one value of a generated function at [`LANES_F32`] states.
+///
+/// A generated function run on [`F32x8`] values is the single-state function's
+/// arithmetic in `f32` at [`LANES_F32`] states: twice the states of an [`F64x4`] per
+/// register, for callers that need throughput more than the last digits (sampling-based
+/// MPC, reinforcement-learning rollouts, Monte-Carlo checks). Arguments and results stay
+/// `f64` vectors and matrices: the arguments are rounded to `f32` once, when gathered
+/// ([`F32x8::gather_all`]), and the results widened when written ([`F32x8::put4`]).
+///
+/// **Accuracy.** Every operation rounds to `f32` (unit roundoff `u = 2⁻²⁴ ≈ 6·10⁻⁸`), the
+/// sines and cosines are within 2 ulp of `f32` of the sine and cosine of the rounded
+/// angle ([`F32x8::sin_cos_n`]), and the parameters and constants are rounded to `f32`.
+/// An output computed by `n` operations from terms of magnitude up to `s` is then within
+/// about `n · u · s` of the `f64` function's; `robots/tests/batch_f32.rs` checks `M`, `τ`
+/// and `C q̇ + G` within `2⁻¹⁶` (256 `u`) of each output's scale and forward dynamics
+/// within `2⁻¹⁶` of the perturbation bound of the solve, which the condition number of
+/// `M` amplifies (measured figures in docs/performance.md, "Many states per call").
+///
+/// **Registers.** As [`F64x4`]: one AVX register (`__m256`) in a build that targets AVX,
+/// two SSE registers (`__m128`) in a default x86-64 build, eight `f32` elsewhere.
 #[derive(Clone, Copy)]
 pub struct F32x8(repr::Repr);
 

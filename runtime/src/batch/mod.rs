@@ -4,9 +4,12 @@
 //!
 //! Generated straight-line models implement it with their own code run on [`F64x4`]
 //! values: every intermediate of the single-state function holds the four states' values
-//! in SIMD registers, so one instruction does the work of two or four calls. The rolled
-//! form and hand-written models take the provided methods, which call the single-state
-//! methods in turn ([`DynamicsBatch::SIMD`] tells which).
+//! in SIMD registers, so one instruction does the work of two or four calls; likewise, if
+//! generated with `batch_f32`, on [`F32x8`] values for the `*_batch_f32` methods (within
+//! `f32` rounding of the `f64` functions, as [`F32x8`] states).
+//! The rolled form and hand-written models take the provided methods, which call the
+//! single-state methods in turn ([`DynamicsBatch::SIMD`] and
+//! [`DynamicsBatch::SIMD_F32`] tell which).
 //!
 //! **Rounding.** Lane `k` of a batched function performs the same IEEE operations in the
 //! same order as the single-state function at state `k`, with the same arithmetic
