@@ -199,50 +199,20 @@ fn halves_mut<T>(v: &mut [T; LANES_F32]) -> (&mut [T; LANES], &mut [T; LANES]) {
     (lo.try_into().unwrap(), hi.try_into().unwrap())
 }
 
-/// The constants of an `f32` batched function, each rounded to `f32` and splat over the
-/// [`LANES_F32`], aligned for a vector load, read as [`super::Splats`] are.
-#[repr(C, align(32))]
-pub struct Splats32<const K: usize>([[f32; LANES_F32]; K]);
-
-impl<const K: usize> Splats32<K> {
-    /// The table of `c`, each rounded to `f32` and splat.
-    pub const fn new(c: [f64; K]) -> Self {
-        let mut t = [[0.0; LANES_F32]; K];
-        let mut i = 0;
-        while i < K {
-            t[i] = [c[i] as f32; LANES_F32];
-            i += 1;
-        }
-        Splats32(t)
-    }
-
-    /// The table, opaque to the compiler where the build targets AVX
-    /// ([`super::Splats::opaque`]).
-    #[inline(always)]
-    pub fn opaque(&self) -> &Self {
-        #[cfg(target_feature = "avx")]
-        {
-            core::hint::black_box(self)
-        }
-        #[cfg(not(target_feature = "avx"))]
-        {
-            self
-        }
-    }
-
-    /// Constant `i` in every lane.
-    #[inline(always)]
-    pub fn at(&self, i: usize) -> F32x8 {
-        F32x8::new(self.0[i])
-    }
-
-    /// Constant `i` in every lane, as an array.
-    #[inline(always)]
-    #[allow(dead_code)] // read by the AVX2 sines and cosines only
-    pub(super) fn lanes(&self, i: usize) -> &[f32; LANES_F32] {
-        &self.0[i]
-    }
+/// `x` rounded to `f32` (the conversion of [`Splats32`]).
+const fn to_f32(x: f64) -> f32 {
+    x as f32
 }
+
+splats_type!(
+    /// The constants of an `f32` batched function, each rounded to `f32` and splat over
+    /// the [`LANES_F32`], aligned for a vector load, read as [`super::Splats`] are.
+    Splats32,
+    f32,
+    LANES_F32,
+    F32x8,
+    to_f32
+);
 
 #[cfg(test)]
 mod tests {

@@ -169,10 +169,6 @@ macro_rules! lane_type {
     };
 }
 
-// after `lane_type!`, which it uses
-mod f32x8;
-mod sin_cos_f32;
-
 /// Four `f64` lanes: one value of a generated function at [`LANES`] states (SIMD
 /// registers, see the module documentation).
 #[derive(Clone, Copy)]
@@ -267,55 +263,80 @@ impl F64x4 {
     }
 }
 
-/// The constants of a batched function, each splat over the [`LANES`] and aligned for a
-/// vector load. Generated code reads them through [`Splats::opaque`], so the compiler
-/// does not know their values and loads each where an instruction uses it, as a memory
-/// operand; a known constant would be broadcast into a register first (AVX2 has no
-/// broadcast operands), one more instruction per use.
-#[repr(C, align(32))]
-pub struct Splats<const K: usize>([[f64; LANES]; K]);
+/// A table of constants, each splat over the lanes of a lane type and aligned for a
+/// vector load ([`Splats`], [`Splats32`]); `$conv` rounds a constant to the lanes' type.
+macro_rules! splats_type {
+    ($(#[$doc:meta])* $name:ident, $f:ty, $n:expr, $lane:ident, $conv:path) => {
+        $(#[$doc])*
+        #[repr(C, align(32))]
+        pub struct $name<const K: usize>([[$f; $n]; K]);
 
-impl<const K: usize> Splats<K> {
-    /// The table of `c`, each splat.
-    pub const fn new(c: [f64; K]) -> Self {
-        let mut t = [[0.0; LANES]; K];
-        let mut i = 0;
-        while i < K {
-            t[i] = [c[i]; LANES];
-            i += 1;
+        impl<const K: usize> $name<K> {
+            /// The table of `c`, each rounded to the lanes' type and splat.
+            pub const fn new(c: [f64; K]) -> Self {
+                let mut t = [[0.0; $n]; K];
+                let mut i = 0;
+                while i < K {
+                    t[i] = [$conv(c[i]); $n];
+                    i += 1;
+                }
+                $name(t)
+            }
+
+            /// The table behind [`core::hint::black_box`] where the build targets AVX
+            /// (lanes in 256-bit registers, which take no broadcast operands); the table
+            /// itself otherwise, where SSE2 instructions take a known constant as a 16-byte
+            /// memory operand (default build, hidden against known: the Panda's batched τ
+            /// 110 → 99 ns, forward dynamics 244 → 216 ns, M 70 → 76 ns).
+            #[inline(always)]
+            pub fn opaque(&self) -> &Self {
+                #[cfg(target_feature = "avx")]
+                {
+                    core::hint::black_box(self)
+                }
+                #[cfg(not(target_feature = "avx"))]
+                {
+                    self
+                }
+            }
+
+            /// Constant `i` in every lane.
+            #[inline(always)]
+            pub fn at(&self, i: usize) -> $lane {
+                $lane::new(self.0[i])
+            }
+
+            /// Constant `i` in every lane, as an array.
+            #[inline(always)]
+            #[allow(dead_code)] // `Splats32`'s: read by the AVX2 sines and cosines only
+            pub(crate) fn lanes(&self, i: usize) -> &[$f; $n] {
+                &self.0[i]
+            }
         }
-        Splats(t)
-    }
-
-    /// The table behind [`core::hint::black_box`] where the build targets AVX (lanes in
-    /// 256-bit registers, which take no broadcast operands); the table itself otherwise,
-    /// where SSE2 instructions take a known constant as a 16-byte memory operand (default
-    /// build, hidden against known: the Panda's batched τ 110 → 99 ns, forward dynamics
-    /// 244 → 216 ns, M 70 → 76 ns).
-    #[inline(always)]
-    pub fn opaque(&self) -> &Self {
-        #[cfg(target_feature = "avx")]
-        {
-            core::hint::black_box(self)
-        }
-        #[cfg(not(target_feature = "avx"))]
-        {
-            self
-        }
-    }
-
-    /// Constant `i` in every lane.
-    #[inline(always)]
-    pub fn at(&self, i: usize) -> F64x4 {
-        F64x4::new(self.0[i])
-    }
-
-    /// Constant `i` in every lane, as an array.
-    #[inline(always)]
-    pub(crate) fn lanes(&self, i: usize) -> &[f64; LANES] {
-        &self.0[i]
-    }
+    };
 }
+
+/// `x` itself (the conversion of [`Splats`]).
+const fn same(x: f64) -> f64 {
+    x
+}
+
+splats_type!(
+    /// The constants of a batched function, each splat over the [`LANES`] and aligned
+    /// for a vector load. Generated code reads them through [`Splats::opaque`], so the
+    /// compiler does not know their values and loads each where an instruction uses it,
+    /// as a memory operand; a known constant would be broadcast into a register first
+    /// (AVX2 has no broadcast operands), one more instruction per use.
+    Splats,
+    f64,
+    LANES,
+    F64x4,
+    same
+);
+
+// after the macros, which it uses
+mod f32x8;
+mod sin_cos_f32;
 
 /// The outputs of a batched function, written entry by entry from the lanes
 /// ([`F64x4::put4`], [`F64x4::put1`]): the entries of a matrix in column-major order, as
