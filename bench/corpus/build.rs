@@ -93,6 +93,9 @@ fn main() {
         .unwrap_or_default();
     println!("cargo:rustc-env=CORPUS_BENCH_RUSTC={rustc_version}");
     println!("cargo:rerun-if-env-changed=CARGO_ENCODED_RUSTFLAGS");
+    // CORPUS_BATCH=1 also generates both batched kinds (`elgen-corpus-bench --batch`)
+    println!("cargo:rerun-if-env-changed=CORPUS_BATCH");
+    let batch = std::env::var("CORPUS_BATCH").is_ok_and(|v| v == "1");
     // CORPUS_ONLY=ur5,xarm7 restricts the set (for quick iterations; run.sh never sets it)
     println!("cargo:rerun-if-env-changed=CORPUS_ONLY");
     let only: Option<Vec<String>> = std::env::var("CORPUS_ONLY")
@@ -169,6 +172,8 @@ fn main() {
         let generated = elgen::Config::new()
             .model_as(urdf, &ty)
             .options(opts)
+            .batch(batch)
+            .batch_f32(batch)
             .generate()
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let secs = t0.elapsed().as_secs_f64();

@@ -6,6 +6,11 @@
 #                                       # AVX2+FMA at run time where the CPU has them)
 #   bench/corpus/run.sh --native        # RUSTFLAGS="-C target-cpu=native"
 #   bench/corpus/run.sh --rounds 1      # one round instead of 3 (a quicker look)
+#   bench/corpus/run.sh --batch [--native]  # instead: the batched functions (f64 × 4,
+#                                       # f32 × 8) against the single-state ones, no
+#                                       # Pinocchio (src/batch.rs; a build with
+#                                       # CORPUS_BATCH=1 in the target's batch/ directory),
+#                                       # to bench/results/elgen-corpus-batch[-native].json
 #
 # 1. builds bench/corpus (its build script generates every selected robot with elgen; see
 #    build.rs for the selection) with `cargo build --release`, into $CARGO_TARGET_DIR
@@ -31,11 +36,13 @@ HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BENCH=$(dirname "$HERE")
 ROUNDS=3
 SUFFIX=
+BATCH=
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --native) SUFFIX=-native ;;
     --rounds) ROUNDS=$2; shift ;;
-    *) echo "usage: $0 [--native] [--rounds N]" >&2; exit 2 ;;
+    --batch) BATCH=1 ;;
+    *) echo "usage: $0 [--native] [--rounds N] [--batch]" >&2; exit 2 ;;
   esac
   shift
 done
@@ -47,6 +54,17 @@ if [[ -n "$SUFFIX" ]]; then
   TARGET="$TARGET/native"
 else
   export RUSTFLAGS="${RUSTFLAGS:-}"
+fi
+if [[ -n "$BATCH" ]]; then
+  TARGET="$TARGET/batch"
+  log "cargo build --release with CORPUS_BATCH=1 (RUSTFLAGS \"$RUSTFLAGS\", target $TARGET)"
+  CORPUS_BATCH=1 nice cargo build --release --quiet --manifest-path "$HERE/Cargo.toml" \
+    --target-dir "$TARGET"
+  mkdir -p "$BENCH/results" "$BENCH/build/corpus"
+  "$TARGET/release/elgen-corpus-bench" --batch --json "$BENCH/results/elgen-corpus-batch$SUFFIX.json" \
+    | tee "$BENCH/build/corpus/table-batch$SUFFIX.md"
+  log "wall time $(($(date +%s) - t_start)) s"
+  exit 0
 fi
 BUILD="$BENCH/build/corpus"
 STATES="$BUILD/states$SUFFIX"

@@ -6,6 +6,7 @@
 //!
 //! ```text
 //! elgen-corpus-bench [--json PATH] [--states DIR] [--states-only]
+//! elgen-corpus-bench --batch [--json PATH]     # a build with CORPUS_BATCH=1 (src/batch.rs)
 //! ```
 //! `--states DIR` writes, per robot, the states and the generated M, C, G, τ, C q̇ + G at
 //! them for bench/pinocchio/run.sh --corpus (`DIR/list.txt`, `DIR/<key>.txt`), which
@@ -23,16 +24,18 @@
 #[path = "../../../robots/benches/common/timer.rs"]
 mod timer;
 
+mod batch;
+
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::PathBuf;
 
-use elgen_runtime::{Dynamics, Matrix, Vector};
+use elgen_runtime::{DynamicsBatch, Matrix, Vector};
 use serde_json::{json, Value};
 
 /// Called by the generated `for_each_robot` once per robot.
 pub trait RobotFn {
-    fn run<const N: usize, D: Dynamics<N>>(&mut self, index: usize, robot: D);
+    fn run<const N: usize, D: DynamicsBatch<N>>(&mut self, index: usize, robot: D);
 }
 
 mod models {
@@ -119,6 +122,8 @@ struct Bench {
     meta: Vec<Value>,
     states_dir: Option<PathBuf>,
     time: bool,
+    /// `--batch`: the batched functions instead (src/batch.rs).
+    batch: bool,
     results: Vec<Value>,
     list: String,
 }
@@ -126,7 +131,7 @@ struct Bench {
 const OUTPUTS: [&str; 6] = ["M", "C", "nle", "G", "tau", "fd"];
 
 impl RobotFn for Bench {
-    fn run<const N: usize, D: Dynamics<N>>(&mut self, index: usize, robot: D) {
+    fn run<const N: usize, D: DynamicsBatch<N>>(&mut self, index: usize, robot: D) {
         let m = self.meta[index].clone();
         let key = m["key"].as_str().unwrap();
         let names = robot.coordinate_names();
@@ -141,7 +146,9 @@ impl RobotFn for Bench {
         // states (seed per robot: SEED + its index in the list)
         let pi = std::f64::consts::PI;
         let mut rng = SplitMix64(SEED + index as u64);
-        let st: Vec<State<N>> = (0..STATES)
+        // `--batch`: twice the states, a multiple of eight
+        let count = if self.batch { 2 * STATES } else { STATES };
+        let st: Vec<State<N>> = (0..count)
             .map(|_| {
                 let q = Vector::<N>::from_iterator(coords.iter().map(|c| {
                     let lo = c["lower"].as_f64().unwrap_or(-pi).max(-pi);
@@ -243,6 +250,20 @@ impl RobotFn for Bench {
                     fixture_check = json!("coordinates differ (locked joints): checked by bench/pinocchio/run.sh --corpus at the benchmark states");
                 }
             }
+        }
+
+        if self.batch {
+            let samples: Vec<batch::Sample<N>> = st
+                .iter()
+                .map(|s| batch::Sample {
+                    q: s.q,
+                    qd: s.qd,
+                    qdd: s.qdd,
+                    tau: s.tau,
+                })
+                .collect();
+            self.results.push(batch::run(key, &robot, &samples));
+            return;
         }
 
         // states and generated values for the Pinocchio harness
@@ -347,12 +368,16 @@ fn main() {
     let mut json_out: Option<PathBuf> = None;
     let mut states_dir = None;
     let mut time = true;
+    let mut batch = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--json" => json_out = Some(args.next().expect("--json PATH").into()),
             "--states" => states_dir = Some(PathBuf::from(args.next().expect("--states DIR"))),
             "--states-only" => time = false,
-            _ => panic!("usage: elgen-corpus-bench [--json PATH] [--states DIR] [--states-only]"),
+            "--batch" => batch = true,
+            _ => panic!(
+                "usage: elgen-corpus-bench [--json PATH] [--states DIR] [--states-only] | --batch [--json PATH]"
+            ),
         }
     }
     if let Some(d) = &states_dir {
@@ -363,6 +388,7 @@ fn main() {
         meta: meta["robots"].as_array().unwrap().clone(),
         states_dir,
         time,
+        batch,
         results: Vec::new(),
         list: String::new(),
     };
@@ -373,6 +399,13 @@ fn main() {
         cfg!(target_feature = "avx2"),
         cfg!(target_feature = "fma")
     );
+    if batch {
+        println!(
+            "| robot | output | single ns/state | f64 × 4 ns/state | single / f64 × 4 \
+             | f32 × 8 ns/state | single / f32 × 8 | f32 error / bound |"
+        );
+        println!("|---|---|---:|---:|---:|---:|---:|---:|");
+    }
     models::for_each_robot(&mut b);
     if let Some(d) = &b.states_dir {
         std::fs::write(d.join("list.txt"), &b.list).unwrap();
@@ -392,7 +425,11 @@ fn main() {
             "target_features": {"avx2": cfg!(target_feature = "avx2"), "fma": cfg!(target_feature = "fma")},
             "profile": "release",
             "cpu": cpu,
-            "protocol": "20 seeded states, batches of ~2 ms, 31 batches, median thread CPU ns per call (min wall-clock ns per call in min_wall)",
+            "protocol": if batch {
+                "40 seeded states (ten groups of four, five of eight), batches of ~2 ms, 31 batches, median thread CPU ns per state; each (single, f64 × 4, f32 × 8) triple five times in alternation, the median of each"
+            } else {
+                "20 seeded states, batches of ~2 ms, 31 batches, median thread CPU ns per call (min wall-clock ns per call in min_wall)"
+            },
             "unix_time": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs(),
             "selection": "build.rs: 6 or 7 moving joints (mimic independent), or an arm whose prismatic finger/gripper joints, locked at mid-limit, leave 6 or 7",
             "rejected_moving_joints": meta["rejected_moving_joints"],
