@@ -253,7 +253,7 @@ mod tests {
                 "expected an expression as a string (\"l*sin(theta)\") or a number",
                 "unknown key `wibble`; expected urdf, coordinates, coordinate(…), T, V, M, G, \
                  body(…), frame(…), barrier(…), gravity, samples, name, lock(…), mimic, \
-                 no_default, strict, batch, runtime",
+                 no_default, strict, batch, batch_f32, runtime",
                 "duplicate `mass` in `body(…)`: each key is given once",
                 "`mass` in `body(…)` first given here",
                 "unknown key `colour` in `body(…)`; expected name, mass, position, rotation, inertia",
