@@ -22,10 +22,18 @@
 //! reproducible on one machine; `ELGEN_ISA=portable` gives the same bits on every x86-64
 //! machine.
 //!
-//! **Safety.** The one `unsafe` block of the runtime is here: calling a function compiled
-//! for AVX2 and FMA, which is sound only on a CPU that has them; [`dispatch`] calls it
-//! only after `is_x86_feature_detected!` found both. Generated code stays
-//! `#![forbid(unsafe_code)]`.
+//! **Sines and cosines.** Every angle of a generated function goes through one
+//! polynomial ([`crate::math::sin_cos4_with`]); where the code may run AVX2 and FMA (a
+//! build that targets them, and the [`Fused`] variant once [`mode`] found them) it runs
+//! in AVX2 registers, written with the vector instructions, which LLVM does not find in
+//! the plain lanes of a default build (the UR5's `G` 24.5 ns portable, 17.0 dispatched,
+//! docs/performance.md). Same operations in the same order: the same bits.
+//!
+//! **Safety.** The runtime's `unsafe` blocks are all here, and each calls a function
+//! compiled for AVX2 and FMA, which is sound only on a CPU that has them: [`dispatch`]'s
+//! call of a kernel's fused variant, after `is_x86_feature_detected!` found both, and
+//! the AVX2 sines and cosines (`sin_cos_avx2`), in a build that targets both or after
+//! the same detection. Generated code stays `#![forbid(unsafe_code)]`.
 
 #![allow(unsafe_code)]
 
@@ -84,8 +92,11 @@ pub enum Mode {
     Fused,
 }
 
-/// 0: not decided yet; 1: portable; 2: fused.
-static MODE: AtomicU8 = AtomicU8::new(0);
+/// [`UNDECIDED`], [`PORTABLE`] or [`FUSED`].
+static MODE: AtomicU8 = AtomicU8::new(UNDECIDED);
+const UNDECIDED: u8 = 0;
+const PORTABLE: u8 = 1;
+const FUSED: u8 = 2;
 
 /// Whether this build runs the fused variant at all: x86-64, and the build does not
 /// already target AVX2 and FMA (then the portable code is compiled for them).
@@ -116,14 +127,21 @@ fn cpu_has_avx2_fma() -> bool {
 /// The variant [`dispatch`] runs (decided at the first call: the CPU, `ELGEN_ISA`).
 pub fn mode() -> Mode {
     match MODE.load(Ordering::Relaxed) {
-        1 => Mode::Portable,
-        2 => Mode::Fused,
+        PORTABLE => Mode::Portable,
+        FUSED => Mode::Fused,
         _ => {
             let m = detect();
-            MODE.store(if m == Mode::Fused { 2 } else { 1 }, Ordering::Relaxed);
+            store(m);
             m
         }
     }
+}
+
+fn store(m: Mode) {
+    MODE.store(
+        if m == Mode::Fused { FUSED } else { PORTABLE },
+        Ordering::Relaxed,
+    );
 }
 
 /// Make [`dispatch`] run `mode` from now on, in every thread (for tests and benchmarks
@@ -135,7 +153,7 @@ pub fn set_mode(mode: Mode) -> Mode {
     } else {
         Mode::Portable
     };
-    MODE.store(if m == Mode::Fused { 2 } else { 1 }, Ordering::Relaxed);
+    store(m);
     m
 }
 
@@ -149,6 +167,32 @@ pub fn dispatch<K: Kernel>(kernel: K) -> K::Output {
         return unsafe { fused(kernel) };
     }
     kernel.run::<Portable>()
+}
+
+/// Sines and cosines of the lanes of `x` by the AVX2 + FMA polynomial
+/// (`math::avx2::sin_cos4_n`) where the code calling may run it: in a build that targets
+/// AVX2 and FMA, and for the arithmetic [`Fused`] once [`mode`] is [`Mode::Fused`] (inside
+/// [`dispatch`]'s AVX2 + FMA function, where it is inlined); `None` otherwise, and the
+/// caller computes the plain lanes.
+#[inline(always)]
+pub(crate) fn sin_cos_avx2<A: Arith, const K: usize>(
+    x: [[f64; 4]; K],
+) -> Option<crate::math::SinCos4<K>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if cfg!(all(target_feature = "avx2", target_feature = "fma")) {
+            // SAFETY: the build targets AVX2 and FMA: every CPU it runs on has both.
+            return Some(unsafe { crate::math::avx2::sin_cos4_n(x) });
+        }
+        if A::FUSED && MODE.load(Ordering::Relaxed) == FUSED {
+            // SAFETY: `MODE` holds `FUSED` only after `is_x86_feature_detected!` found AVX2
+            // and FMA on this CPU (`mode`, `set_mode`).
+            return Some(unsafe { crate::math::avx2::sin_cos4_n(x) });
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+    None
 }
 
 /// `kernel` compiled for AVX2 and FMA.

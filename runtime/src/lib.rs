@@ -16,8 +16,8 @@
 //!   in `f64`, or eight in `f32` ([`batch`]; SIMD lanes in generated code).
 //! - [`isa`]: generated functions run compiled for AVX2 and FMA where the CPU has them.
 //!
-//! No `unsafe` outside [`isa`] (`deny(unsafe_code)`; [`isa`] holds the one block, the call
-//! of the AVX2 + FMA variant after the CPU was checked).
+//! No `unsafe` outside [`isa`] (`deny(unsafe_code)`; [`isa`] holds the blocks, each a call
+//! of code compiled for AVX2 and FMA where the build or the CPU check allows it).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it rejects NaN, which `x <= 0.0` would let through.

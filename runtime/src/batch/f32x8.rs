@@ -111,18 +111,6 @@ impl F32x8 {
         out
     }
 
-    /// `a·b + c` per lane with the arithmetic `A` (one rounding for
-    /// [`crate::isa::Fused`], the build's for [`crate::isa::Portable`]).
-    #[inline(always)]
-    pub fn fma<A: Arith>(a: Self, b: Self, c: Self) -> Self {
-        if A::FUSED {
-            let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
-            Self::new(core::array::from_fn(|k| a[k].mul_add(b[k], c[k])))
-        } else {
-            F32x8(repr::fma_build(a.0, b.0, c.0))
-        }
-    }
-
     /// Sines and cosines of each lane of each of `x` ([`super::sin_cos_lanes_f32`]; in a build for
     /// AVX2 and FMA the same operations written with the vector instructions, since LLVM
     /// kept the plain lanes of several registers in a loop through memory).

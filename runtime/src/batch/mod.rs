@@ -26,9 +26,10 @@
 //! superword vectorizer does not find them in functions of thousands of operations whose
 //! results are stored state by state (measured: the UR5 τ batch ran as scalar code, no
 //! faster per state than four single-state calls). A default build does not use 256-bit
-//! registers even inside the AVX2 + FMA variant of [`crate::isa::dispatch`]: that would
-//! take AVX intrinsics in code compiled without AVX, which Rust allows only as `unsafe`
-//! calls guarded by the CPU check, in every generated expression.
+//! registers for the arithmetic even inside the AVX2 + FMA variant of
+//! [`crate::isa::dispatch`]: that would take AVX intrinsics in code compiled without AVX,
+//! which Rust allows only as `unsafe` calls guarded by the CPU check, in every generated
+//! expression. Its sines and cosines are the exception: one call, in [`crate::isa`].
 //!
 //! **Constants.** A batched function reads its constants from a table of [`Splats`]
 //! (one entry per use) that the compiler cannot see through: an AVX2 instruction then
@@ -96,6 +97,19 @@ macro_rules! lane_type {
             #[inline(always)]
             pub fn to_array(self) -> [$f; $n] {
                 repr::array(self.0)
+            }
+
+            /// `a·b + c` per lane with the arithmetic `A`: the build's
+            /// ([`crate::math::fma`]) for [`crate::isa::Portable`], one rounding for
+            /// [`crate::isa::Fused`].
+            #[inline(always)]
+            pub fn fma<A: Arith>(a: Self, b: Self, c: Self) -> Self {
+                if A::FUSED {
+                    let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
+                    Self::new(core::array::from_fn(|k| a[k].mul_add(b[k], c[k])))
+                } else {
+                    $ty(repr::fma_build(a.0, b.0, c.0))
+                }
             }
 
             #[inline(always)]
@@ -213,18 +227,6 @@ impl F64x4 {
         out
     }
 
-    /// `a·b + c` per lane with the arithmetic `A`: the build's ([`crate::math::fma`]) for
-    /// [`crate::isa::Portable`], one rounding for [`crate::isa::Fused`].
-    #[inline(always)]
-    pub fn fma<A: Arith>(a: Self, b: Self, c: Self) -> Self {
-        if A::FUSED {
-            let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
-            Self::new(core::array::from_fn(|k| a[k].mul_add(b[k], c[k])))
-        } else {
-            F64x4(repr::fma_build(a.0, b.0, c.0))
-        }
-    }
-
     /// Sine and cosine of each lane by the polynomial of [`crate::math::sin_cos4_with`]
     /// with the arithmetic `A`, which the single-state functions use for every angle.
     #[inline(always)]
@@ -234,32 +236,12 @@ impl F64x4 {
     }
 
     /// [`F64x4::sin_cos`] of each of `x`: the lanes of [`crate::math::sin_cos_lanes_with`],
-    /// in a build for AVX2 and FMA [`crate::math`]'s AVX2 lanes with one range check and one
-    /// read of the constants' address for all.
+    /// in AVX2 registers where the code may run them ([`crate::math::sin_cos4_with`]) with
+    /// one range check and one read of the constants' address for all.
     #[inline(always)]
     pub fn sin_cos_n<A: Arith, const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
-        #[cfg(all(
-            target_arch = "x86_64",
-            target_feature = "avx2",
-            target_feature = "fma"
-        ))]
-        {
-            let (s, c) = crate::math::avx2::sin_cos4_n(x.map(|v| v.0));
-            (s.map(F64x4), c.map(F64x4))
-        }
-        #[cfg(not(all(
-            target_arch = "x86_64",
-            target_feature = "avx2",
-            target_feature = "fma"
-        )))]
-        {
-            let (mut s, mut c) = ([Self::splat(0.0); K], [Self::splat(0.0); K]);
-            for i in 0..K {
-                let (si, ci) = crate::math::sin_cos_lanes_with::<A, LANES>(x[i].to_array());
-                (s[i], c[i]) = (Self::new(si), Self::new(ci));
-            }
-            (s, c)
-        }
+        let (s, c) = crate::math::sin_cos4_n::<A, K>(x.map(Self::to_array));
+        (s.map(Self::new), c.map(Self::new))
     }
 }
 

@@ -12,16 +12,13 @@ pub use eigen::{
     MIN_EIG_MAX_INVERSE_ITERATIONS, MIN_EIG_RTOL,
 };
 pub(crate) use eigen::{cholesky_factor, cholesky_solve_factor};
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+#[cfg(target_arch = "x86_64")]
 pub(crate) use sin_cos::avx2;
 pub use sin_cos::{
     sin_cos, sin_cos2, sin_cos2_with, sin_cos4, sin_cos4_with, sin_cos_lanes, sin_cos_lanes_with,
     sin_cos_with, SIN_COS4_LIMIT,
 };
+pub(crate) use sin_cos::{sin_cos4_n, SinCos4};
 
 /// `a·b + c`: one fused multiply-add (a single rounding) when the build targets a CPU
 /// with FMA (`-C target-cpu=native` on such a machine, or `-C target-feature=+fma`),

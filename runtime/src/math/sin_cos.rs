@@ -86,24 +86,45 @@ pub fn sin_cos2(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
 /// ```
 #[inline(always)]
 pub fn sin_cos4_with<A: Arith>(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    #[cfg(all(
-        target_arch = "x86_64",
-        target_feature = "avx2",
-        target_feature = "fma"
-    ))]
-    {
-        use safe_arch::m256d;
-        let (s, c) = avx2::sin_cos4(m256d::from_array(x));
-        (s.to_array(), c.to_array())
+    let ([s], [c]) = sin_cos4_n::<A, 1>([x]);
+    (s, c)
+}
+
+/// The sines and the cosines of `K` groups of four lanes.
+pub(crate) type SinCos4<const K: usize> = ([[f64; 4]; K], [[f64; 4]; K]);
+
+/// [`sin_cos4_with`] of each of `x`: in AVX2 registers ([`avx2::sin_cos4_n`]) where
+/// [`crate::isa::sin_cos_avx2`] may run them (a build for AVX2 and FMA; the fused
+/// variant on a CPU with both), the plain lanes otherwise.
+#[inline(always)]
+pub(crate) fn sin_cos4_n<A: Arith, const K: usize>(
+    x: [[f64; 4]; K],
+) -> ([[f64; 4]; K], [[f64; 4]; K]) {
+    if let Some(sc) = crate::isa::sin_cos_avx2::<A, K>(x) {
+        return sc;
     }
-    #[cfg(not(all(
-        target_arch = "x86_64",
-        target_feature = "avx2",
-        target_feature = "fma"
-    )))]
-    {
-        sin_cos_lanes_with::<A, 4>(x)
+    if A::FUSED {
+        // the fused arithmetic outside the AVX2 + FMA variant (tests; other targets)
+        return plain_n_cold::<A, K>(x);
     }
+    plain_n::<A, K>(x)
+}
+
+/// [`sin_cos_lanes_with`] of each of `x`.
+#[inline(always)]
+fn plain_n<A: Arith, const K: usize>(x: [[f64; 4]; K]) -> ([[f64; 4]; K], [[f64; 4]; K]) {
+    let (mut s, mut c) = ([[0.0; 4]; K], [[0.0; 4]; K]);
+    for i in 0..K {
+        (s[i], c[i]) = sin_cos_lanes_with::<A, 4>(x[i]);
+    }
+    (s, c)
+}
+
+/// [`plain_n`] out of line.
+#[cold]
+#[inline(never)]
+fn plain_n_cold<A: Arith, const K: usize>(x: [[f64; 4]; K]) -> ([[f64; 4]; K], [[f64; 4]; K]) {
+    plain_n::<A, K>(x)
 }
 
 /// [`sin_cos4_with`] for one angle: the polynomial in one lane, inlined (a call of
@@ -115,27 +136,16 @@ pub fn sin_cos_with<A: Arith>(x: f64) -> (f64, f64) {
     (s, c)
 }
 
-/// [`sin_cos4_with`] for two angles (in a build for AVX2 and FMA the four lanes with each
-/// angle twice).
+/// [`sin_cos4_with`] for two angles (where the AVX2 registers run, the four lanes with
+/// each angle twice).
 #[inline(always)]
 pub fn sin_cos2_with<A: Arith>(x: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    #[cfg(all(
-        target_arch = "x86_64",
-        target_feature = "avx2",
-        target_feature = "fma"
-    ))]
+    if let Some(([[s0, s1, _, _]], [[c0, c1, _, _]])) =
+        crate::isa::sin_cos_avx2::<A, 1>([[x[0], x[1], x[0], x[1]]])
     {
-        let ([s0, s1, _, _], [c0, c1, _, _]) = sin_cos4_with::<A>([x[0], x[1], x[0], x[1]]);
-        ([s0, s1], [c0, c1])
+        return ([s0, s1], [c0, c1]);
     }
-    #[cfg(not(all(
-        target_arch = "x86_64",
-        target_feature = "avx2",
-        target_feature = "fma"
-    )))]
-    {
-        sin_cos_lanes_with::<A, 2>(x)
-    }
+    sin_cos_lanes_with::<A, 2>(x)
 }
 
 // positions in `SIN_COS_CONSTANTS`
@@ -250,112 +260,109 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
         s[i] = f64::from_bits(sin1 ^ sign_sin);
         c[i] = f64::from_bits(cos1 ^ sign_cos);
     }
-    // the fused variant runs in a default build's AVX2 + FMA function, where this plain
-    // code is what LLVM vectorizes: where a generated function uses only some of the
-    // results, it split the lanes into a pair and single ones; results that must be in
-    // memory are used whole (the Panda's `M` and `τ` 7–13 % faster, the UR5's `M` 4 %
-    // slower, docs/performance.md)
-    if A::FUSED && N > 1 {
-        return core::hint::black_box((s, c));
-    }
     (s, c)
 }
 
 /// [`sin_cos_lanes_with`] in four lanes of an AVX2 register, written with the vector
-/// operations themselves, for builds that target AVX2 and FMA (where both arithmetics
-/// are the FMA instruction): the same IEEE operations in the same order, so the same bits
-/// as the plain lanes. The plain lanes are not enough there: where a generated function
-/// leaves some of the sines or cosines of a group unused, LLVM's vectorizer splits the
-/// group into a pair and single lanes (the Panda's `M` 7 % slower than with four lanes).
-/// The quadrant's bits, moved into the sign bit by a shift, drive the blends and the
-/// signs.
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx2",
-    target_feature = "fma"
-))]
+/// operations themselves, for code that may run AVX2 and FMA: a build that targets them,
+/// and the fused variant of a default build's dispatched functions ([`crate::isa`] calls
+/// it, after its check). The same IEEE operations in the same order as the plain lanes
+/// with fused multiply-adds, so the same bits. The plain lanes are not enough there:
+/// where a generated function leaves some of the sines or cosines of a group unused,
+/// LLVM's vectorizer splits the group into a pair and single lanes (the Panda's `M` 7 %
+/// slower than with four lanes), and in a default build it does not keep them in one
+/// register. The quadrant's bits, moved into the sign bit by a shift, drive the blends
+/// and the signs.
+#[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2 {
     use super::*;
-    use safe_arch::*;
+    use core::arch::x86_64::*;
+    use safe_arch::m256d;
 
-    /// Sines and cosines of the four lanes of `v`.
+    /// The four lanes of a register (a bit copy).
     #[inline(always)]
-    pub(crate) fn sin_cos4(v: m256d) -> (m256d, m256d) {
-        let ([s], [c]) = sin_cos4_n([v]);
-        (s, c)
+    fn lanes(v: __m256d) -> [f64; 4] {
+        m256d(v).to_array()
     }
 
-    /// [`sin_cos4`] of `K` registers: one range check and one read of the constants'
-    /// address for all (a register with a lane out of range falls back on its own, as a
-    /// call of [`sin_cos4`] would).
-    #[inline(always)]
-    pub(crate) fn sin_cos4_n<const K: usize>(v: [m256d; K]) -> ([m256d; K], [m256d; K]) {
-        let sign = set_splat_m256d(-0.0);
-        let limit = set_splat_m256d(SIN_COS4_LIMIT);
+    /// Sines and cosines of the four lanes of each of `x`: one range check and one read
+    /// of the constants' address for all (a register with a lane out of range falls back
+    /// on its own, as a call for it alone would).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    pub(crate) fn sin_cos4_n<const K: usize>(x: [[f64; 4]; K]) -> ([[f64; 4]; K], [[f64; 4]; K]) {
+        // lane by lane, not a copy of the array: its lanes are often separate stores
+        // just before (a group of angles gathered from the coordinates), which a 32-byte
+        // load could not take from the store buffer (the UR5's `G` 18 → 35 ns)
+        let v = x.map(|a| _mm256_set_pd(a[3], a[2], a[1], a[0]));
+        let sign = _mm256_set1_pd(-0.0);
+        let limit = _mm256_set1_pd(SIN_COS4_LIMIT);
         // `!(|x| < LIMIT)` also catches NaN
-        let in_range = |x: m256d| {
-            let xa = bitandnot_m256d(sign, x);
-            move_mask_m256d(cmp_op_mask_m256d::<{ cmp_op!(LessThanOrdered) }>(xa, limit)) == 0b1111
-        };
-        if !v.iter().fold(true, |ok, &x| ok & in_range(x)) {
+        let mut in_range = true;
+        for &x in &v {
+            let xa = _mm256_andnot_pd(sign, x);
+            in_range &= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(xa, limit)) == 0b1111;
+        }
+        if !in_range {
             return fallback(v);
         }
-        let t = SIN_COS_TABLE.opaque();
-        let k = |j: usize| load_unaligned_m256d(t.lanes(j));
-        let (mut s, mut c) = ([sign; K], [sign; K]);
+        // read through `black_box`, each constant is the memory operand of its instruction
+        // (AVX2 has no broadcast operands)
+        let t = core::hint::black_box(&SIN_COS_TABLE);
+        let k = |j: usize| m256d::from_array(*t.lanes(j)).0;
+        let (mut s, mut c) = ([[0.0; 4]; K], [[0.0; 4]; K]);
         for i in 0..K {
-            let xa = bitandnot_m256d(sign, v[i]);
-            let ym = fused_mul_add_m256d(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
-            let y = sub_m256d(ym, k(I_MAGIC));
-            let r = fused_mul_neg_add_m256d(y, k(I_DP1), xa);
-            let r = fused_mul_neg_add_m256d(y, k(I_DP2), r);
-            let r = fused_mul_neg_add_m256d(y, k(I_DP3), r);
-            let r2 = mul_m256d(r, r);
-            let horner = |at: usize| {
-                let mut acc = k(at + 5);
-                for m in (0..5).rev() {
-                    acc = fused_mul_add_m256d(acc, r2, k(at + m));
-                }
-                acc
-            };
-            let ps = fused_mul_add_m256d(mul_m256d(r, r2), horner(I_SIN), r);
-            let pc = fused_mul_add_m256d(
-                mul_m256d(r2, r2),
-                horner(I_COS),
-                fused_mul_add_m256d(k(I_HALF), r2, k(I_ONE)),
+            let xa = _mm256_andnot_pd(sign, v[i]);
+            let ym = _mm256_fmadd_pd(xa, k(I_TWO_OVER_PI), k(I_MAGIC));
+            let y = _mm256_sub_pd(ym, k(I_MAGIC));
+            let r = _mm256_fnmadd_pd(y, k(I_DP1), xa);
+            let r = _mm256_fnmadd_pd(y, k(I_DP2), r);
+            let r = _mm256_fnmadd_pd(y, k(I_DP3), r);
+            let r2 = _mm256_mul_pd(r, r);
+            let mut hs = k(I_SIN + 5);
+            let mut hc = k(I_COS + 5);
+            for m in (0..5).rev() {
+                hs = _mm256_fmadd_pd(hs, r2, k(I_SIN + m));
+                hc = _mm256_fmadd_pd(hc, r2, k(I_COS + m));
+            }
+            let ps = _mm256_fmadd_pd(_mm256_mul_pd(r, r2), hs, r);
+            let pc = _mm256_fmadd_pd(
+                _mm256_mul_pd(r2, r2),
+                hc,
+                _mm256_fmadd_pd(k(I_HALF), r2, k(I_ONE)),
             );
-            let q = cast_to_m256i_from_m256d(ym);
-            let bits = |i: m256i| cast_to_m256d_from_m256i(i);
+            let q = _mm256_castpd_si256(ym);
             // the quadrant's bit 0 in the sign bit: sine and cosine swapped
-            let odd = bits(shl_imm_u64_m256i::<63>(q));
-            let (sin1, cos1) = (
-                blend_varying_m256d(ps, pc, odd),
-                blend_varying_m256d(pc, ps, odd),
-            );
+            let odd = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(q));
+            let (sin1, cos1) = (_mm256_blendv_pd(ps, pc, odd), _mm256_blendv_pd(pc, ps, odd));
             // bit 1 of the quadrant (of the quadrant + 1 for the cosine) in the sign bit
-            let sign_sin = bitand_m256d(bitxor_m256d(bits(shl_imm_u64_m256i::<62>(q)), v[i]), sign);
-            let q1 = add_i64_m256i(q, set_splat_i64_m256i(1));
-            let sign_cos = bitand_m256d(bits(shl_imm_u64_m256i::<62>(q1)), sign);
-            s[i] = bitxor_m256d(sin1, sign_sin);
-            c[i] = bitxor_m256d(cos1, sign_cos);
+            let sign_sin = _mm256_and_pd(
+                _mm256_xor_pd(_mm256_castsi256_pd(_mm256_slli_epi64::<62>(q)), v[i]),
+                sign,
+            );
+            let q1 = _mm256_add_epi64(q, _mm256_set1_epi64x(1));
+            let sign_cos = _mm256_and_pd(_mm256_castsi256_pd(_mm256_slli_epi64::<62>(q1)), sign);
+            s[i] = lanes(_mm256_xor_pd(sin1, sign_sin));
+            c[i] = lanes(_mm256_xor_pd(cos1, sign_cos));
         }
         (s, c)
     }
 
     /// [`sin_cos4_n`] where some lane is out of range: register by register, the
-    /// polynomial, or [`sin_cos`](super::sin_cos) per lane for a register with a lane out of range.
+    /// polynomial, or [`sin_cos`](super::sin_cos) per lane for a register with a lane
+    /// out of range.
     #[cold]
     #[inline(never)]
-    fn fallback<const K: usize>(v: [m256d; K]) -> ([m256d; K], [m256d; K]) {
-        let (mut s, mut c) = ([m256d::default(); K], [m256d::default(); K]);
+    #[target_feature(enable = "avx2,fma")]
+    fn fallback<const K: usize>(v: [__m256d; K]) -> ([[f64; 4]; K], [[f64; 4]; K]) {
+        let (mut s, mut c) = ([[0.0; 4]; K], [[0.0; 4]; K]);
         for i in 0..K {
-            let x = v[i].to_array();
+            let x = lanes(v[i]);
             (s[i], c[i]) = if x.iter().all(|a| a.abs() < SIN_COS4_LIMIT) {
-                let ([si], [ci]) = sin_cos4_n([v[i]]);
+                let ([si], [ci]) = sin_cos4_n([x]);
                 (si, ci)
             } else {
-                let (si, ci) = sin_cos_each(x);
-                (m256d::from_array(si), m256d::from_array(ci))
+                sin_cos_each(x)
             };
         }
         (s, c)
@@ -393,12 +400,15 @@ mod tests {
     }
 
     /// The lanes of `sin_cos4` (portable arithmetic) and of `sin_cos4_with::<Fused>` agree
-    /// with `f64::sin`/`f64::cos` to one ulp (absolute), and a lone angle or a pair by the
-    /// same arithmetic is the same polynomial bit for bit: a dense grid over ±3 400 rad
+    /// with `f64::sin`/`f64::cos` to one ulp (absolute), the fused arithmetic's AVX2
+    /// registers and its plain lanes bit for bit, and a lone angle or a pair by the same
+    /// arithmetic is the same polynomial bit for bit: a dense grid over ±3 400 rad
     /// (every joint angle and far beyond), random angles up to 10⁷, and the lanes that
     /// fall back (beyond the limit, ±∞, NaN) in every lane position.
     #[test]
     fn sin_cos4_agrees_with_std_to_an_ulp() {
+        // the fused arithmetic in AVX2 registers where the CPU has them (`isa::sin_cos_avx2`)
+        crate::isa::set_mode(crate::isa::Mode::Fused);
         let bits = |v: ([f64; 4], [f64; 4])| (v.0.map(f64::to_bits), v.1.map(f64::to_bits));
         let check = |xs: [f64; 4]| {
             let ours = super::sin_cos4(xs);
@@ -453,6 +463,7 @@ mod tests {
     /// The same for the two-lane `sin_cos2`.
     #[test]
     fn sin_cos2_agrees_with_std_to_an_ulp() {
+        crate::isa::set_mode(crate::isa::Mode::Fused);
         let check = |xs: [f64; 2]| {
             let fused = super::sin_cos2_with::<crate::isa::Fused>(xs);
             for (s, c) in [super::sin_cos2(xs), fused] {
