@@ -43,6 +43,7 @@ pub fn barrier_tokens(model: &Model, sb: &SymbolicBarriers, opts: &EmitOptions) 
     let inputs = Inputs {
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
         runtime: quote!(#rt),
+        dof: sb.dof,
     };
     // a user's struct (the derive macro) may share its module with other models: prefix
     // the barrier types with the struct's name (`TwoLinkArmWallBarrier`)
@@ -150,7 +151,7 @@ fn group(
             #body
             #(#writes)*
         }),
-        super::dispatch::cost(&sb.graph.op_count(&roots)),
+        super::dispatch::cost(&sb.graph, &roots),
     );
     let (call, kernel, with) = (terms_into.call, terms_into.kernel, terms_into.method);
     let doc = format!(
@@ -260,7 +261,7 @@ fn one(
             #body
             #terms
         }),
-        super::dispatch::cost(&sb.graph.op_count(&roots)),
+        super::dispatch::cost(&sb.graph, &roots),
     );
     let (call, kernel, with) = (terms_method.call, terms_method.kernel, terms_method.method);
     let mut doc = format!(

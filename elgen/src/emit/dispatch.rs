@@ -10,25 +10,33 @@ use quote::{format_ident, quote};
 use super::DynamicsBodies;
 
 /// Smallest [`cost`] for which a method is dispatched; cheaper ones call their portable
-/// variant directly. A dispatched call costs a few nanoseconds (an atomic load and a call
-/// that cannot be inlined: the two-link arm's barrier `terms()` 4 → 5 ns and its whole
-/// filtered control step 210 → 220 ns when everything was dispatched; the UR5's `G`, 32
-/// operations and 6 sines and cosines, 23 ns portable against 26 dispatched), while the
-/// AVX2 + FMA code saves about 0.04 ns per operation (Panda9 `mass_matrix`, 614
-/// operations, 146 → 120 ns) and more on the sines and cosines, which it computes four to
-/// a vector register (Panda7 `G`, 90 operations and 12 sines and cosines, 45 → 34 ns).
-/// Re-measured with the fused variant's inlined sines and cosines (Zen 3,
-/// `bench/dispatch_ab.sh`): the two-link arm's functions dispatched run as fast as their
-/// portable variants, no faster (τ 25.2 against 24.5 ns, `terms` 23.8 against 26.0).
+/// variant directly. A dispatched call costs a few nanoseconds (an atomic load, a call
+/// that cannot be inlined, the result through memory), while the AVX2 + FMA code saves
+/// about 0.04 ns per operation (Panda9 `mass_matrix`, 614 operations, 146 → 120 ns) and
+/// more on a group of three or four angles' sines and cosines (see [`cost`]). The
+/// two-link arm's functions (costs 14–87: 10–25 ns) dispatched were as fast as their
+/// portable variants or slower (Zen 4, `bench/dispatch_ab.sh`, docs/performance.md:
+/// `C q̇` 11.0 → 15.9 ns, the regressor 15.6 → 20.3 ns, `terms` 16.6 → 16.7 ns).
 pub const DISPATCH_MIN_COST: usize = 100;
 
 /// What a sine or cosine counts for in [`cost`], in operations.
 const TRIG_COST: usize = 10;
 
 /// The cost of a function for the dispatch decision: its operations (`add + mul + div`)
-/// and [`TRIG_COST`] per sine or cosine.
-pub(crate) fn cost(c: &crate::sym::OpCount) -> usize {
-    c.total() + TRIG_COST * c.trig
+/// and [`TRIG_COST`] per sine or cosine; at least [`DISPATCH_MIN_COST`] where it takes
+/// the sines and cosines of three or more joint angles. Those are a group of four lanes,
+/// which the fused variant computes in one AVX2 register and the portable one in two
+/// SSE2 registers without fused multiply-adds: the UR5's `G` (32 operations, 3 angles)
+/// 22.6 ns portable, 14.6 ns dispatched (`bench/dispatch_ab.sh`); a pair of angles fits
+/// one SSE2 register, and the two-link arm's functions (20–87) dispatched were no faster.
+pub(crate) fn cost(graph: &crate::sym::Graph, roots: &[crate::sym::Id]) -> usize {
+    let c = graph.op_count(roots);
+    let cost = c.total() + TRIG_COST * c.trig;
+    if graph.live_angles(roots) >= 3 {
+        cost.max(DISPATCH_MIN_COST)
+    } else {
+        cost
+    }
 }
 
 /// `snake_case` → `CamelCase`.

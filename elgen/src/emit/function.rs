@@ -24,6 +24,8 @@ pub struct Inputs {
     pub params: Vec<String>,
     /// Path of the runtime crate (for `math::sin_cos`).
     pub runtime: TokenStream,
+    /// The number of coordinates (the length of `q`).
+    pub dof: usize,
 }
 
 /// A float literal (`f64::NAN` and friends for non-finite values, parenthesized when
@@ -249,12 +251,20 @@ impl<'a> FnEmitter<'a> {
             };
             let sins = (0..lanes).map(|k| lane(k, Leaf::SinQ));
             let coss = (0..lanes).map(|k| lane(k, Leaf::CosQ));
-            // a padding lane repeats the group's first angle: a constant there would be
-            // folded, and LLVM would split the other three lanes into a pair and a
-            // scalar (the Panda's M 7 % slower than four lanes)
+            // a padding lane takes a coordinate, never a constant: a constant there would
+            // be folded, and LLVM would split the other three lanes into a pair and a
+            // scalar (the Panda's M 7 % slower than four lanes). The next coordinates
+            // where the group is a run of them (`q[1..5]` for the angles 1, 2, 3: one
+            // vector load), else the group's first angle, as often as needed
+            let run = group.windows(2).all(|w| w[1] == w[0] + 1)
+                && group[0] as usize + lanes <= self.inputs.dof;
             let args = (0..lanes).map(|k| {
-                let i = group.get(k).unwrap_or(&group[0]);
-                let iu = Literal::usize_unsuffixed(*i as usize);
+                let i = match group.get(k) {
+                    Some(&i) => i,
+                    None if run => group[0] + k as u32,
+                    None => group[0],
+                };
+                let iu = Literal::usize_unsuffixed(i as usize);
                 quote!(q[#iu])
             });
             let rt = &self.inputs.runtime;

@@ -344,6 +344,7 @@ pub fn dynamics_tokens_with(
     let inputs = Inputs {
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
         runtime: quote!(#rt),
+        dof: sd.dof,
     };
     // every body is generic over the arithmetic `A` of `elgen_runtime::isa` (dispatch.rs)
     let emit = |roots: &[crate::sym::Id], args: &[&str]| {
@@ -466,7 +467,7 @@ pub fn dynamics_tokens_with(
         .collect();
 
     // the cost of each method, for dispatch::DISPATCH_MIN_COST
-    let count = |roots: &[crate::sym::Id]| dispatch::cost(&sd.graph.op_count(roots));
+    let count = |roots: &[crate::sym::Id]| dispatch::cost(&sd.graph, roots);
     let ops = |name: &str| -> usize {
         let joined = |parts: &[&[crate::sym::Id]]| count(&parts.concat());
         match name {

@@ -53,6 +53,7 @@ pub fn regressor_tokens(model: &Model, sr: &SymbolicRegressor, opts: &EmitOption
     let inputs = Inputs {
         params: model.parameters.iter().map(|p| p.name.clone()).collect(),
         runtime: quote!(#rt),
+        dof: sr.dof,
     };
     let n = Literal::usize_unsuffixed(sr.dof);
     let p = sr.width();

@@ -90,4 +90,20 @@ impl Graph {
         }
         c
     }
+
+    /// The joint angles `i` whose `SinQ(i)` or `CosQ(i)` is live from `roots`: what the
+    /// generated code computes in groups of sine/cosine lanes.
+    pub fn live_angles(&self, roots: &[Id]) -> usize {
+        let mut angles: Vec<u32> = self
+            .live(roots)
+            .into_iter()
+            .filter_map(|id| match self.node(id) {
+                Node::Leaf(Leaf::SinQ(i) | Leaf::CosQ(i)) => Some(*i),
+                _ => None,
+            })
+            .collect();
+        angles.sort_unstable();
+        angles.dedup();
+        angles.len()
+    }
 }
