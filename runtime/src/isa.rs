@@ -125,16 +125,23 @@ fn cpu_has_avx2_fma() -> bool {
 }
 
 /// The variant [`dispatch`] runs (decided at the first call: the CPU, `ELGEN_ISA`).
+/// Inlined into every dispatched call: one load and a compare once decided.
+#[inline]
 pub fn mode() -> Mode {
     match MODE.load(Ordering::Relaxed) {
         PORTABLE => Mode::Portable,
         FUSED => Mode::Fused,
-        _ => {
-            let m = detect();
-            store(m);
-            m
-        }
+        _ => decide(),
     }
+}
+
+/// The first call's [`detect`], stored.
+#[cold]
+#[inline(never)]
+fn decide() -> Mode {
+    let m = detect();
+    store(m);
+    m
 }
 
 fn store(m: Mode) {
