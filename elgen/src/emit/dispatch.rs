@@ -13,11 +13,13 @@ use super::DynamicsBodies;
 /// variant directly. A dispatched call costs a few nanoseconds (an atomic load, a call
 /// that cannot be inlined, the result through memory), while the AVX2 + FMA code saves
 /// about 0.04 ns per operation (Panda9 `mass_matrix`, 614 operations, 146 → 120 ns) and
-/// more on a group of three or four angles' sines and cosines (see [`cost`]). The
-/// two-link arm's functions (costs 14–87: 10–25 ns) dispatched were as fast as their
-/// portable variants or slower (Zen 4, `bench/dispatch_ab.sh`, docs/performance.md:
-/// `C q̇` 11.0 → 15.9 ns, the regressor 15.6 → 20.3 ns, `terms` 16.6 → 16.7 ns).
-pub const DISPATCH_MIN_COST: usize = 100;
+/// more on a group of three or four angles' sines and cosines (see [`cost`]). Measured on
+/// the two-link arm with every function dispatched (Zen 4, `bench/dispatch_ab.sh`'s
+/// loop, docs/performance.md): from cost 55 faster than portable (`G` 13.0 → 11.7 ns,
+/// τ (75) 18.5 → 16.5, `terms` (78) 16.3 → 14.7, forward dynamics (78) 25.4 → 23.3),
+/// below it slower (`M` and `C` (20) 8.2 → 9.8 and 9.0 → 10.3 ns, `C q̇` (35)
+/// 12.0 → 12.7).
+pub const DISPATCH_MIN_COST: usize = 50;
 
 /// What a sine or cosine counts for in [`cost`], in operations.
 const TRIG_COST: usize = 10;
@@ -26,9 +28,9 @@ const TRIG_COST: usize = 10;
 /// and [`TRIG_COST`] per sine or cosine; at least [`DISPATCH_MIN_COST`] where it takes
 /// the sines and cosines of three or more joint angles. Those are a group of four lanes,
 /// which the fused variant computes in one AVX2 register and the portable one in two
-/// SSE2 registers without fused multiply-adds: the UR5's `G` (32 operations, 3 angles)
-/// 22.6 ns portable, 14.6 ns dispatched (`bench/dispatch_ab.sh`); a pair of angles fits
-/// one SSE2 register, and the two-link arm's functions (20–87) dispatched were no faster.
+/// SSE2 registers without fused multiply-adds: the UR5's `G` (32 operations, 3 angles,
+/// cost 92) 22.9 ns portable, 13.3 ns dispatched (`bench/dispatch_ab.sh`'s loop); a pair
+/// of angles fits one SSE2 register.
 pub(crate) fn cost(graph: &crate::sym::Graph, roots: &[crate::sym::Id]) -> usize {
     let c = graph.op_count(roots);
     let cost = c.total() + TRIG_COST * c.trig;
