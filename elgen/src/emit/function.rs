@@ -167,16 +167,7 @@ impl<'a> FnEmitter<'a> {
         // sin/cos of the angles in SIMD lanes (`math::sin_cos4` per group of four, a
         // remainder of two or three by `sin_cos2` / `sin_cos4`, docs/performance.md); a last
         // single angle beside them by `sin_cos` / `sin` / `cos` below
-        let angles: Vec<u32> = live_leaves
-            .iter()
-            .filter_map(|l| match *l {
-                Leaf::SinQ(i) => Some(i),
-                Leaf::CosQ(i) if !live_leaves.contains(&Leaf::SinQ(i)) => Some(i),
-                _ => None,
-            })
-            .collect::<BTreeSet<u32>>()
-            .into_iter()
-            .collect();
+        let angles = crate::sym::angles(live_leaves.iter().copied());
         let mut batched: BTreeSet<u32> = BTreeSet::new();
         // `sin_i` / `cos_i` where live, `_` otherwise
         let bind = |i: u32, f: fn(u32) -> Leaf| {

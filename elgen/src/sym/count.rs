@@ -91,19 +91,28 @@ impl Graph {
         c
     }
 
-    /// The joint angles `i` whose `SinQ(i)` or `CosQ(i)` is live from `roots`: what the
-    /// generated code computes in groups of sine/cosine lanes.
+    /// How many joint angles have their `SinQ`/`CosQ` live from `roots` ([`angles`]).
     pub fn live_angles(&self, roots: &[Id]) -> usize {
-        let mut angles: Vec<u32> = self
-            .live(roots)
-            .into_iter()
-            .filter_map(|id| match self.node(id) {
-                Node::Leaf(Leaf::SinQ(i) | Leaf::CosQ(i)) => Some(*i),
-                _ => None,
-            })
-            .collect();
-        angles.sort_unstable();
-        angles.dedup();
-        angles.len()
+        angles(
+            self.live(roots)
+                .into_iter()
+                .filter_map(|id| self.as_leaf(id)),
+        )
+        .len()
     }
+}
+
+/// The joint angles `i`, ascending, of the `SinQ(i)` and `CosQ(i)` among `leaves`: what
+/// generated code computes in groups of sine/cosine lanes.
+pub fn angles(leaves: impl IntoIterator<Item = Leaf>) -> Vec<u32> {
+    let mut angles: Vec<u32> = leaves
+        .into_iter()
+        .filter_map(|l| match l {
+            Leaf::SinQ(i) | Leaf::CosQ(i) => Some(i),
+            _ => None,
+        })
+        .collect();
+    angles.sort_unstable();
+    angles.dedup();
+    angles
 }

@@ -55,7 +55,7 @@ mod simplify;
 #[cfg(test)]
 mod tests;
 
-pub use count::OpCount;
+pub use count::{angles, OpCount};
 pub use eval::Env;
 pub use graph::{Graph, Id, Leaf, Node, NodeLimitExceeded};
 pub use handle::{Sym, SymContext};

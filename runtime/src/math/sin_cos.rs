@@ -226,8 +226,9 @@ pub fn sin_cos_lanes_with<A: Arith, const N: usize>(x: [f64; N]) -> ([f64; N], [
     if !x.iter().fold(true, |ok, v| ok & (v.abs() < SIN_COS4_LIMIT)) {
         return sin_cos_each(x);
     }
-    // the table where the lanes are AVX registers: a build for AVX, or the fused variant,
-    // which LLVM vectorizes in AVX registers inside a default build's AVX2 + FMA function
+    // the table where the lanes may be AVX registers: a build for AVX, or the fused
+    // arithmetic (compiled inside a default build's AVX2 + FMA function), whose groups
+    // otherwise go to `avx2::sin_cos4_n` and which comes here for a lone angle
     let table =
         (A::FUSED || cfg!(target_feature = "avx")).then(|| core::hint::black_box(&SIN_COS_TABLE));
     let (mut s, mut c) = ([0.0; N], [0.0; N]);
